@@ -1,0 +1,120 @@
+//! The kernels every other module uses (SPEC §3–4), in one place.
+//!
+//! * The SPH cubic spline (Monaghan & Lattanzio 1985) with support 2h:
+//!   W(r, h) = 1/(π h³) (1 − 3/2 q² + 3/4 q³) for q = r/h < 1,
+//!   1/(π h³) (2 − q)³/4 for 1 ≤ q < 2, zero beyond.
+//! * Spline (kernel-mass) gravitational softening (Hernquist & Katz 1989):
+//!   the force factor f(u) and the potential factor g(u) with u = r/ε, so that
+//!   a = −G m r/ε³ f(u) and φ = G m/ε g(u); Newtonian beyond u = 2.
+
+use std::f64::consts::PI;
+
+/// SPH kernel W(r, h) in 1/length³; `r` the separation, `h` the smoothing length.
+#[inline]
+pub fn sph_kernel(r: f64, h: f64) -> f64 {
+    let q = r / h;
+    let norm = 1.0 / (PI * h * h * h);
+    if q < 1.0 {
+        norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    } else if q < 2.0 {
+        let t = 2.0 - q;
+        norm * 0.25 * t * t * t
+    } else {
+        0.0
+    }
+}
+
+/// Radial derivative dW/dr of the SPH kernel, in 1/length⁴ (≤ 0 everywhere).
+///
+/// The gradient with respect to the first particle is ∇_a W = dW/dr · r_ab/|r_ab|.
+#[inline]
+pub fn sph_kernel_dw_dr(r: f64, h: f64) -> f64 {
+    let q = r / h;
+    let norm = 1.0 / (PI * h * h * h * h);
+    if q < 1.0 {
+        norm * (-3.0 * q + 2.25 * q * q)
+    } else if q < 2.0 {
+        let t = 2.0 - q;
+        norm * (-0.75 * t * t)
+    } else {
+        0.0
+    }
+}
+
+/// Softened force factor f(u), u = r/ε: the acceleration is −G m r_vec/ε³ · f(u).
+#[inline]
+pub fn softened_force_factor(u: f64) -> f64 {
+    if u < 1.0 {
+        let u2 = u * u;
+        4.0 / 3.0 - 1.2 * u2 + 0.5 * u2 * u
+    } else if u < 2.0 {
+        let u2 = u * u;
+        let u3 = u2 * u;
+        8.0 / 3.0 - 3.0 * u + 1.2 * u2 - u3 / 6.0 - 1.0 / (15.0 * u3)
+    } else {
+        1.0 / (u * u * u)
+    }
+}
+
+/// Softened potential factor g(u), u = r/ε: the potential is G m/ε · g(u).
+#[inline]
+pub fn softened_potential_factor(u: f64) -> f64 {
+    if u < 1.0 {
+        let u2 = u * u;
+        2.0 / 3.0 * u2 - 0.3 * u2 * u2 + 0.1 * u2 * u2 * u - 1.4
+    } else if u < 2.0 {
+        let u2 = u * u;
+        let u3 = u2 * u;
+        4.0 / 3.0 * u2 - u3 + 0.3 * u2 * u2 - u3 * u2 / 30.0 - 1.6 + 1.0 / (15.0 * u)
+    } else {
+        -1.0 / u
+    }
+}
+
+/// Acceleration factor and potential of one softened pair, for G m_b = 1.
+///
+/// Returns `(k, φ)` with the acceleration on a equal to −k · (x_a − x_b) and
+/// φ the potential at a; `r2` is the squared separation and `eps` the pair's
+/// softening length. The Newtonian branch skips the polynomials.
+#[inline]
+pub fn softened_pair(r2: f64, eps: f64) -> (f64, f64) {
+    let r = r2.sqrt();
+    if r >= 2.0 * eps {
+        let inv_r = 1.0 / r;
+        (inv_r * inv_r * inv_r, -inv_r)
+    } else {
+        let inv_eps = 1.0 / eps;
+        let u = r * inv_eps;
+        (
+            inv_eps * inv_eps * inv_eps * softened_force_factor(u),
+            inv_eps * softened_potential_factor(u),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_is_positive_and_decreasing() {
+        let mut previous = f64::INFINITY;
+        for i in 0..=400 {
+            let r = 2.0 * i as f64 / 400.0;
+            let w = sph_kernel(r, 1.0);
+            assert!(w >= 0.0 && w <= previous, "W not monotone at r={r}");
+            assert!(sph_kernel_dw_dr(r, 1.0) <= 0.0);
+            previous = w;
+        }
+        assert_eq!(sph_kernel(2.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn softened_pair_matches_factors_on_both_branches() {
+        for &r in &[0.3_f64, 1.5, 2.5] {
+            let (k, phi) = softened_pair(r * r, 1.0);
+            assert!((k - softened_force_factor(r)).abs() < 1e-14);
+            assert!((phi - softened_potential_factor(r)).abs() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! protodisk's engine: everything that touches every particle every step.
+//!
+//! Code units throughout: length AU, mass Msun, G = 1 (time unit 1 yr/2π).
+
+pub mod error;
+pub mod gravity;
+pub mod kernel;
+pub mod multipole;
+pub mod particles;
+pub mod tree;
+
+pub use error::{EngineError, Result};

@@ -1,0 +1,108 @@
+//! The binary tree shared by gravity, neighbour searches and (later) partial
+//! updates between rebuilds.
+//!
+//! Construction follows the reference code behind SPEC §3: split the longest
+//! side of a cell's tight bounding box at its midpoint, recursively, until a
+//! cell holds at most `bucket_size` particles. Particles are stored in tree
+//! order, so every node owns a contiguous range of slots; `order[slot]` is the
+//! caller's index of the particle in that slot.
+
+mod build;
+mod properties;
+
+use crate::multipole::Moments;
+use crate::particles::PointMasses;
+
+/// Default number of particles per leaf (bucket), as in the reference code.
+pub const DEFAULT_BUCKET_SIZE: usize = 8;
+
+/// One cell of the tree: geometry, the particle slots it owns and its mass distribution.
+#[derive(Clone, Debug, Default)]
+pub struct Node {
+    /// Tight bounding box of the cell's particles (AU).
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    /// The cell's particles are the slots `start..end`.
+    pub start: u32,
+    pub end: u32,
+    /// Child nodes; `left == 0` marks a leaf (the root is never a child).
+    pub left: u32,
+    pub right: u32,
+    /// Centre of mass (AU) and total mass (Msun).
+    pub com: [f64; 3],
+    pub mass: f64,
+    /// Upper bound on the distance of any particle of the cell from `com` (AU).
+    pub b_max: f64,
+    /// Largest softening length of the cell's particles (AU).
+    pub softening_max: f64,
+}
+
+impl Node {
+    /// True for a bucket (a node without children).
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.left == 0
+    }
+
+    /// Number of particles in the cell.
+    #[inline]
+    pub fn count(&self) -> usize {
+        (self.end - self.start) as usize
+    }
+}
+
+/// A tree over a set of point masses, holding copies of them in tree order.
+pub struct Tree {
+    pub nodes: Vec<Node>,
+    /// Multipole moments of each node about its centre of mass.
+    pub moments: Vec<Moments>,
+    /// Node indices of the leaves, in slot order.
+    pub leaves: Vec<u32>,
+    /// `order[slot]`: the caller's index of the particle stored in `slot`.
+    pub order: Vec<u32>,
+    pub position: Vec<[f64; 3]>,
+    pub mass: Vec<f64>,
+    pub softening: Vec<f64>,
+}
+
+impl Tree {
+    /// Builds the tree over `particles` with at most `bucket_size` particles per leaf.
+    pub fn build(particles: PointMasses<'_>, bucket_size: usize) -> Tree {
+        let order = build::tree_order(particles.position, bucket_size.max(1));
+        let mut tree = Tree {
+            nodes: order.nodes,
+            moments: Vec::new(),
+            leaves: Vec::new(),
+            order: order.order,
+            position: Vec::new(),
+            mass: Vec::new(),
+            softening: Vec::new(),
+        };
+        tree.leaves =
+            (0..tree.nodes.len() as u32).filter(|&i| tree.nodes[i as usize].is_leaf()).collect();
+        tree.refit(particles);
+        tree
+    }
+
+    /// Number of particles in the tree.
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// True when the tree holds no particles.
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    /// Takes new positions, masses and softenings of the same particles (in the
+    /// caller's order) and recomputes every node's box, mass, centre of mass,
+    /// moments and bounds while keeping the tree's topology: O(N), for use
+    /// between rebuilds while particles have moved little.
+    pub fn refit(&mut self, particles: PointMasses<'_>) {
+        assert_eq!(particles.len(), self.order.len(), "refit with a different particle count");
+        self.position = self.order.iter().map(|&i| particles.position[i as usize]).collect();
+        self.mass = self.order.iter().map(|&i| particles.mass[i as usize]).collect();
+        self.softening = self.order.iter().map(|&i| particles.softening[i as usize]).collect();
+        properties::compute(self);
+    }
+}

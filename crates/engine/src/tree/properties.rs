@@ -1,0 +1,100 @@
+//! Per-node mass distribution: boxes, centres of mass, moments, bounds.
+//! Leaves are computed from their particles (in parallel), inner nodes from
+//! their children, deepest first.
+
+use rayon::prelude::*;
+
+use super::{Node, Tree};
+use crate::multipole::{moments_add_particle, moments_add_shifted, Moments, N_MOMENTS};
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Distance from `point` to the farthest corner of the box `lo..hi`.
+fn farthest_corner(point: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> f64 {
+    let mut sum = 0.0;
+    for a in 0..3 {
+        let d = (point[a] - lo[a]).abs().max((hi[a] - point[a]).abs());
+        sum += d * d;
+    }
+    sum.sqrt()
+}
+
+fn centre_of_mass(weighted: [f64; 3], mass: f64, lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
+    if mass > 0.0 {
+        [weighted[0] / mass, weighted[1] / mass, weighted[2] / mass]
+    } else {
+        // Massless cell: any point inside works; the box centre is deterministic.
+        [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])]
+    }
+}
+
+fn leaf_properties(tree: &Tree, node: &Node) -> (Node, Moments) {
+    let slots = node.start as usize..node.end as usize;
+    let mut out = node.clone();
+    out.lo = [f64::INFINITY; 3];
+    out.hi = [f64::NEG_INFINITY; 3];
+    let mut weighted = [0.0; 3];
+    out.mass = 0.0;
+    out.softening_max = 0.0;
+    for s in slots.clone() {
+        let x = tree.position[s];
+        let m = tree.mass[s];
+        for a in 0..3 {
+            out.lo[a] = out.lo[a].min(x[a]);
+            out.hi[a] = out.hi[a].max(x[a]);
+            weighted[a] += m * x[a];
+        }
+        out.mass += m;
+        out.softening_max = out.softening_max.max(tree.softening[s]);
+    }
+    out.com = centre_of_mass(weighted, out.mass, out.lo, out.hi);
+    let mut moments = [0.0; N_MOMENTS];
+    out.b_max = 0.0;
+    for s in slots {
+        moments_add_particle(&mut moments, out.com, tree.position[s], tree.mass[s]);
+        out.b_max = out.b_max.max(distance(out.com, tree.position[s]));
+    }
+    (out, moments)
+}
+
+pub(super) fn compute(tree: &mut Tree) {
+    tree.moments.clear();
+    tree.moments.resize(tree.nodes.len(), [0.0; N_MOMENTS]);
+    let leaves: Vec<(Node, Moments)> =
+        tree.leaves.par_iter().map(|&id| leaf_properties(tree, &tree.nodes[id as usize])).collect();
+    for (&id, (node, moments)) in tree.leaves.iter().zip(leaves) {
+        tree.nodes[id as usize] = node;
+        tree.moments[id as usize] = moments;
+    }
+    // Children always have larger indices than their parent.
+    for id in (0..tree.nodes.len()).rev() {
+        if tree.nodes[id].is_leaf() {
+            continue;
+        }
+        let (l, r) = (tree.nodes[id].left as usize, tree.nodes[id].right as usize);
+        let (left, right) = (&tree.nodes[l], &tree.nodes[r]);
+        let mut node = tree.nodes[id].clone();
+        for a in 0..3 {
+            node.lo[a] = left.lo[a].min(right.lo[a]);
+            node.hi[a] = left.hi[a].max(right.hi[a]);
+        }
+        node.mass = left.mass + right.mass;
+        let weighted = [
+            left.mass * left.com[0] + right.mass * right.com[0],
+            left.mass * left.com[1] + right.mass * right.com[1],
+            left.mass * left.com[2] + right.mass * right.com[2],
+        ];
+        node.com = centre_of_mass(weighted, node.mass, node.lo, node.hi);
+        node.softening_max = left.softening_max.max(right.softening_max);
+        let through_children = (distance(node.com, left.com) + left.b_max)
+            .max(distance(node.com, right.com) + right.b_max);
+        node.b_max = through_children.min(farthest_corner(node.com, node.lo, node.hi));
+        let mut moments = [0.0; N_MOMENTS];
+        moments_add_shifted(&mut moments, node.com, left.com, &tree.moments[l]);
+        moments_add_shifted(&mut moments, node.com, right.com, &tree.moments[r]);
+        tree.moments[id] = moments;
+        tree.nodes[id] = node;
+    }
+}

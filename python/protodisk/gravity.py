@@ -1,0 +1,75 @@
+"""Self-gravity of point masses: tree and direct summation (SPEC §3).
+
+The solver knows no particle families: every pair is softened with the spline
+kernel and the mean softening ε_ab = (ε_a + ε_b)/2. Simulations apply the
+star rule of SPEC §3 on top of it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from protodisk import _engine
+
+#: Default opening angle θ (radians): a cell is used as an expansion when the
+#: cone from the target bucket holding it is narrower than θ.
+DEFAULT_THETA: float = _engine.DEFAULT_THETA
+
+#: Order of the multipole expansion of each tree cell (4 = hexadecapole).
+MULTIPOLE_ORDER: int = _engine.MULTIPOLE_ORDER
+
+_METHODS = ("tree", "direct")
+
+
+def _as_float_array(value: ArrayLike, name: str, ndim: int) -> np.ndarray:
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise _engine.InvalidArgumentError(
+            f"{name}: not convertible to float64 ({error})"
+        ) from None
+    if array.ndim != ndim:
+        expected = "(N, 3)" if ndim == 2 else "(N,)"
+        raise _engine.InvalidArgumentError(f"{name}: expected shape {expected}, got {array.shape}")
+    return array
+
+
+def accelerations(
+    pos: ArrayLike,
+    mass: ArrayLike,
+    softening: ArrayLike,
+    theta: float = DEFAULT_THETA,
+    method: str = "tree",
+    threads: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gravitational accelerations and potentials of every particle from all others.
+
+    Args:
+        pos: positions, shape (N, 3), AU.
+        mass: masses, shape (N,), Msun (≥ 0).
+        softening: spline softening lengths ε, shape (N,), AU (> 0); Newtonian
+            beyond 2ε_ab.
+        theta: opening angle of the tree walk (radians, > 0); ignored by "direct".
+        method: "tree" or "direct" (summation over all pairs, the reference).
+        threads: number of threads; None uses RAYON_NUM_THREADS or all cores.
+            The result is bit-identical for any thread count.
+
+    Returns:
+        (acc, pot): accelerations, shape (N, 3), in AU per code time² (G = 1),
+        and potentials per unit mass, shape (N,), in AU²/code time² (the self
+        term excluded).
+
+    Raises:
+        InvalidArgumentError (a ValueError) naming the argument at fault.
+    """
+    if method not in _METHODS:
+        raise _engine.InvalidArgumentError(
+            f"method: unknown method {method!r} (expected one of {', '.join(_METHODS)})"
+        )
+    pos_array = _as_float_array(pos, "pos", 2)
+    mass_array = _as_float_array(mass, "mass", 1)
+    softening_array = _as_float_array(softening, "softening", 1)
+    return _engine.gravity_field(
+        pos_array, mass_array, softening_array, float(theta), method, threads
+    )
