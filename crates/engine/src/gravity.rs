@@ -1,7 +1,8 @@
 //! Self-gravity (SPEC §3): the tree walk and direct summation, the reference.
 //!
 //! Pairs are softened with the spline kernel and the mutual softening
-//! ε_ab = (ε_a + ε_b)/2. The walk runs once per target bucket (a leaf). A
+//! ε_ab = (ε_a + ε_b)/2. The walk runs once per target group (the largest
+//! node of at most `TARGET_GROUP_SIZE` particles), called a bucket below. A
 //! cell at distance d (centre of mass to the bucket's centre z) acts on the
 //! whole bucket through one local expansion about z (see `multipole`) when
 //!
@@ -31,6 +32,12 @@ use crate::tree::{Node, Tree, DEFAULT_BUCKET_SIZE};
 
 /// Cells with fewer particles are always summed particle by particle.
 pub const MIN_CELL_PARTICLES: usize = 4;
+
+/// Particles per target group of the walk: one walk and one local expansion
+/// serve a whole group. On the 1e5-particle standard disk the walk took
+/// 1.64 s, 1.11 s, 0.93 s for groups of 8, 16, 32 (2 threads); 32 loses the
+/// θ = 0.7 accuracy target in its 99th percentile (1.2e-3), 16 keeps it.
+pub const TARGET_GROUP_SIZE: usize = 16;
 
 /// Default opening angle θ.
 pub const DEFAULT_THETA: f64 = 0.7;
@@ -148,9 +155,25 @@ fn field_at_slot(tree: &Tree, s: usize, bucket: &Bucket, found: &Interactions) -
     (acc, potential)
 }
 
+/// The largest nodes of at most `group_size` particles (or leaves), in slot order.
+pub fn target_groups(tree: &Tree, group_size: usize) -> Vec<u32> {
+    let mut groups = Vec::new();
+    let mut stack = vec![0u32];
+    while let Some(id) = stack.pop() {
+        let node = &tree.nodes[id as usize];
+        if node.is_leaf() || node.count() <= group_size {
+            groups.push(id);
+        } else {
+            stack.push(node.right);
+            stack.push(node.left);
+        }
+    }
+    groups
+}
+
 /// Gravity of every particle of the tree from all the others, in tree-slot order.
 pub fn tree_field_by_slot(tree: &Tree, theta: f64) -> Vec<([f64; 3], f64)> {
-    tree.leaves
+    target_groups(tree, TARGET_GROUP_SIZE)
         .par_iter()
         .map_init(Interactions::default, |found, &leaf| {
             let leaf = &tree.nodes[leaf as usize];

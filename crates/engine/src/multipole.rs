@@ -72,9 +72,9 @@ struct Recurrence {
     /// (2n − 1)/n and (n − 1)/n for degree n.
     first_weight: f64,
     second_weight: f64,
-    /// Index of n − e_i, or usize::MAX when n_i = 0.
+    /// Index of n − e_i, or `ZERO_SLOT` when n_i = 0.
     minus_one: [usize; 3],
-    /// Index of n − 2e_i, or usize::MAX when n_i < 2.
+    /// Index of n − 2e_i, or `ZERO_SLOT` when n_i < 2.
     minus_two: [usize; 3],
 }
 
@@ -82,8 +82,8 @@ const fn recurrences() -> [Recurrence; N_MOMENTS] {
     let mut out = [Recurrence {
         first_weight: 0.0,
         second_weight: 0.0,
-        minus_one: [usize::MAX; 3],
-        minus_two: [usize::MAX; 3],
+        minus_one: [ZERO_SLOT; 3],
+        minus_two: [ZERO_SLOT; 3],
     }; N_MOMENTS];
     let mut p = 1;
     while p < N_MOMENTS {
@@ -111,6 +111,9 @@ const fn recurrences() -> [Recurrence; N_MOMENTS] {
 }
 
 const RECURRENCES: [Recurrence; N_MOMENTS] = recurrences();
+
+/// An extra coefficient slot that stays zero, so the recurrence needs no branches.
+const ZERO_SLOT: usize = N_MOMENTS;
 
 /// Binomial coefficient for small arguments.
 const fn binomial(n: usize, k: usize) -> f64 {
@@ -221,22 +224,15 @@ pub fn moments_add_shifted(moments: &mut Moments, to: [f64; 3], from: [f64; 3], 
 
 /// Taylor coefficients a_n(R) = ∂^n(1/|R|)/n! for |n| ≤ ORDER.
 #[inline]
-fn taylor_coefficients(r: [f64; 3]) -> [f64; N_MOMENTS] {
+fn taylor_coefficients(r: [f64; 3]) -> [f64; N_MOMENTS + 1] {
     let inv_r2 = 1.0 / (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-    let mut a = [0.0f64; N_MOMENTS];
+    let mut a = [0.0f64; N_MOMENTS + 1];
     a[0] = inv_r2.sqrt();
-    for p in 1..N_MOMENTS {
-        let rec = &RECURRENCES[p];
-        let mut first = 0.0;
-        let mut second = 0.0;
-        for i in 0..3 {
-            if rec.minus_one[i] != usize::MAX {
-                first += r[i] * a[rec.minus_one[i]];
-            }
-            if rec.minus_two[i] != usize::MAX {
-                second += a[rec.minus_two[i]];
-            }
-        }
+    for (p, rec) in RECURRENCES.iter().enumerate().skip(1) {
+        let [i, j, k] = rec.minus_one;
+        let first = r[0] * a[i] + r[1] * a[j] + r[2] * a[k];
+        let [i, j, k] = rec.minus_two;
+        let second = a[i] + a[j] + a[k];
         a[p] = -(rec.first_weight * first + rec.second_weight * second) * inv_r2;
     }
     a

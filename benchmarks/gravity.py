@@ -1,0 +1,103 @@
+"""Tree gravity against direct summation and pytreegrav on the standard disk.
+
+Run by hand (``.venv/bin/python benchmarks/gravity.py``; pytreegrav from
+``pip install pytreegrav``). For N = 1e4, 1e5, 1e6 on the disk of SPEC §10
+(disk self-gravity only, no star), with every code warmed up first, prints
+the time and the relative acceleration errors of protodisk's tree, of
+direct summation, and of pytreegrav's quadrupole tree at the same θ, and
+the ratios of times measured in the same run. The reference is direct
+summation up to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from protodisk import gravity
+from protodisk.demo import relative_errors, standard_disk
+
+
+def timed(function, *args, **kwargs):
+    start = time.perf_counter()
+    result = function(*args, **kwargs)
+    return result, time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    parser.add_argument("--theta", type=float, default=0.7)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(args.threads))
+    try:
+        import pytreegrav
+    except ImportError:
+        pytreegrav = None
+        print("pytreegrav not installed: its column is left out")
+
+    warm = standard_disk(2000)
+    gravity.accelerations(*warm, threads=args.threads)
+    if pytreegrav is not None:
+        pytreegrav.Accel(
+            warm[0],
+            warm[1],
+            2 * warm[2],
+            theta=args.theta,
+            quadrupole=True,
+            parallel=True,
+            method="tree",
+        )
+
+    header = f"{'N':>9} {'code':<22} {'time [s]':>9} {'median err':>11} {'p99 err':>9}"
+    print(f"threads = {args.threads}, theta = {args.theta}")
+    print(header)
+    for n in args.sizes:
+        pos, mass, softening = standard_disk(n)
+        if n <= 100_000:
+            (reference, _), direct_s = timed(
+                gravity.accelerations, pos, mass, softening, method="direct", threads=args.threads
+            )
+            label = "direct"
+        else:
+            (reference, _), direct_s = timed(
+                gravity.accelerations, pos, mass, softening, theta=0.2, threads=args.threads
+            )
+            label = "tree θ=0.2 (reference)"
+        print(f"{n:>9} {label:<22} {direct_s:>9.3f} {'-':>11} {'-':>9}")
+        (acc, _), tree_s = timed(
+            gravity.accelerations, pos, mass, softening, theta=args.theta, threads=args.threads
+        )
+        errors = relative_errors(acc, reference)
+        print(
+            f"{n:>9} {'protodisk tree':<22} {tree_s:>9.3f} {np.median(errors):>11.2e} "
+            f"{np.percentile(errors, 99):>9.2e}"
+        )
+        if pytreegrav is not None:
+            # pytreegrav's softening is the kernel's support radius, 2ε.
+            ptg, ptg_s = timed(
+                pytreegrav.Accel,
+                pos,
+                mass,
+                2 * softening,
+                theta=args.theta,
+                quadrupole=True,
+                parallel=True,
+                method="tree",
+            )
+            ptg_errors = relative_errors(ptg, reference)
+            print(
+                f"{n:>9} {'pytreegrav quadrupole':<22} {ptg_s:>9.3f} "
+                f"{np.median(ptg_errors):>11.2e} {np.percentile(ptg_errors, 99):>9.2e}"
+            )
+            print(f"{n:>9} ratio pytreegrav / protodisk time: {ptg_s / tree_s:.2f}")
+        if n <= 100_000:
+            print(f"{n:>9} ratio direct / protodisk time: {direct_s / tree_s:.1f}")
+
+
+if __name__ == "__main__":
+    main()
