@@ -5,8 +5,10 @@ Run by hand (``.venv/bin/python benchmarks/gravity.py``; pytreegrav from
 (disk self-gravity only, no star), with every code warmed up first, prints
 the time and the relative acceleration errors of protodisk's tree, of
 direct summation, and of pytreegrav's quadrupole tree at the same θ, and
-the ratios of times measured in the same run. The reference is direct
-summation up to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6.
+the ratios of times measured in the same run. pytreegrav also runs at the
+smaller θ of ``--pytreegrav-thetas``, for a comparison at equal accuracy
+(the two codes define θ differently). The reference is direct summation up
+to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
     parser.add_argument("--theta", type=float, default=0.7)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--pytreegrav-thetas", type=float, nargs="*", default=[0.5, 0.4])
     args = parser.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", str(args.threads))
     try:
@@ -95,6 +98,24 @@ def main() -> None:
                 f"{np.median(ptg_errors):>11.2e} {np.percentile(ptg_errors, 99):>9.2e}"
             )
             print(f"{n:>9} ratio pytreegrav / protodisk time: {ptg_s / tree_s:.2f}")
+            for theta in args.pytreegrav_thetas:
+                ptg, ptg_s = timed(
+                    pytreegrav.Accel,
+                    pos,
+                    mass,
+                    2 * softening,
+                    theta=theta,
+                    quadrupole=True,
+                    parallel=True,
+                    method="tree",
+                )
+                ptg_errors = relative_errors(ptg, reference)
+                label = f"pytreegrav θ={theta}"
+                print(
+                    f"{n:>9} {label:<22} {ptg_s:>9.3f} "
+                    f"{np.median(ptg_errors):>11.2e} {np.percentile(ptg_errors, 99):>9.2e}"
+                    f"  (time ratio to protodisk {ptg_s / tree_s:.2f})"
+                )
         if n <= 100_000:
             print(f"{n:>9} ratio direct / protodisk time: {direct_s / tree_s:.1f}")
 

@@ -1,42 +1,46 @@
 //! Self-gravity (SPEC §3): the tree walk and direct summation, the reference.
 //!
 //! Pairs are softened with the spline kernel and the mutual softening
-//! ε_ab = (ε_a + ε_b)/2. The walk runs once per target group (the largest
-//! node of at most `TARGET_GROUP_SIZE` particles), called a bucket below. A
-//! cell at distance d (centre of mass to the bucket's centre z) acts on the
-//! whole bucket through one local expansion about z (see `multipole`) when
+//! ε_ab = (ε_a + ε_b)/2. The far field reaches the particles through local
+//! expansions (see `multipole`), in a walk of the tree against itself: every
+//! target node T inherits from its parent a local expansion and a check list
+//! of source nodes S. S acts on the whole of T through one moment-to-local
+//! translation when
 //!
-//!   B_cell + ρ_bucket < sin(θ/2) d,
+//!   B_S + ρ_T < sin(θ/2) d,
 //!
-//! with B_cell the cell's extent about its centre of mass and ρ_bucket the
-//! bucket's about z: the cone from z that holds the cell and the bucket's
-//! spread has a full opening angle below θ (radians). This is stricter than
-//! Gasoline's r_open = (2/√3) B_max/θ at the same θ (so the accuracy at
-//! θ = 0.7 is that of a much smaller θ there). It applies when every pair
-//! the cell stands for lies beyond the
-//! softening reach 2ε_ab (so the Newtonian expansion is exact in form), and
-//! when it holds at least `MIN_CELL_PARTICLES`; otherwise it is opened, and
-//! leaves reached that way are summed pair by pair.
+//! d the distance from S's centre of mass to T's box centre, B_S and ρ_T
+//! their extents about those points: the cone from T's centre that holds S
+//! and T's spread has a full opening angle below θ (radians). This is
+//! stricter than Gasoline's r_open = (2/√3) B_max/θ at the same θ (so the
+//! accuracy at θ = 0.7 is that of a smaller θ there). It further needs every
+//! pair S stands for to lie beyond the softening reach 2ε_ab (so the
+//! Newtonian expansion is exact in form) and S to hold at least
+//! `MIN_CELL_PARTICLES`. Otherwise the larger of the two is split: S is
+//! replaced by its children, or kept for T's children. At a target group (a
+//! node of at most `TARGET_GROUP_SIZE` particles) the remaining sources are
+//! opened down to leaves, which are summed pair by pair, and the local
+//! expansion, shifted down the tree, is evaluated at each particle. Far
+//! fields are thus shared by all the targets below the node that accepted
+//! them, and the cost grows as N rather than N log N.
 //!
-//! Every target's sum is gathered by one thread in a fixed order, so results
+//! Every particle's sum is gathered by one thread in a fixed order, so results
 //! do not depend on the number of threads.
 
 use rayon::prelude::*;
 
 use crate::ensure_argument;
 use crate::error::Result;
-use crate::kernel::softened_pair;
-use crate::multipole::{local_add_cell, local_field, Local, N_MOMENTS};
+use crate::multipole::{local_add_cell, local_field, local_shifted, Local, N_MOMENTS};
+use crate::pair_sum::{PairSums, SourceSlice};
 use crate::particles::PointMasses;
 use crate::tree::{Node, Tree, DEFAULT_BUCKET_SIZE};
 
 /// Cells with fewer particles are always summed particle by particle.
 pub const MIN_CELL_PARTICLES: usize = 4;
 
-/// Particles per target group of the walk: one walk and one local expansion
-/// serve a whole group. On the 1e5-particle standard disk the walk took
-/// 1.64 s, 1.11 s, 0.93 s for groups of 8, 16, 32 (2 threads); 32 loses the
-/// θ = 0.7 accuracy target in its 99th percentile (1.2e-3), 16 keeps it.
+/// Most particles in a target group, whose members share their list of
+/// pairwise-summed leaves.
 pub const TARGET_GROUP_SIZE: usize = 16;
 
 /// Default opening angle θ.
@@ -59,132 +63,159 @@ pub fn check_theta(theta: f64) -> Result<()> {
     Ok(())
 }
 
-/// A target bucket: its centre z, its extent ρ about z and its largest softening.
-struct Bucket {
-    centre: [f64; 3],
-    radius: f64,
-    softening_max: f64,
-}
-
-impl Bucket {
-    fn of(tree: &Tree, leaf: &Node) -> Bucket {
-        let centre = [
-            0.5 * (leaf.lo[0] + leaf.hi[0]),
-            0.5 * (leaf.lo[1] + leaf.hi[1]),
-            0.5 * (leaf.lo[2] + leaf.hi[2]),
-        ];
-        let radius = tree.position[leaf.start as usize..leaf.end as usize]
-            .iter()
-            .map(|x| distance(*x, centre))
-            .fold(0.0, f64::max);
-        Bucket { centre, radius, softening_max: leaf.softening_max }
-    }
-}
-
 #[inline]
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// What one target bucket feels: the far field as a local expansion about
-/// its centre, and the slot ranges it sums pair by pair.
-struct Interactions {
-    local: Local,
-    ranges: Vec<(u32, u32)>,
-    stack: Vec<u32>,
+/// Nodes at least this large are split between threads.
+const PARALLEL_MIN_PARTICLES: usize = 4096;
+
+/// The tree walking against itself at one opening angle.
+struct Walk<'t> {
+    tree: &'t Tree,
+    acceptance: f64,
 }
 
-impl Default for Interactions {
-    fn default() -> Self {
-        Interactions { local: [0.0; N_MOMENTS], ranges: Vec::new(), stack: Vec::new() }
+impl Walk<'_> {
+    /// True when source `s` may act on all of target `t` through an expansion.
+    #[inline]
+    fn well_separated(&self, s: &Node, t: &Node, t_centre: [f64; 3]) -> bool {
+        let d = distance(s.com, t_centre);
+        let extent = s.b_max + t.radius;
+        s.count() >= MIN_CELL_PARTICLES
+            && extent < self.acceptance * d
+            && d > extent + s.softening_max + t.softening_max
     }
-}
 
-fn walk(tree: &Tree, bucket: &Bucket, theta: f64, out: &mut Interactions) {
-    out.local = [0.0; N_MOMENTS];
-    out.ranges.clear();
-    out.stack.clear();
-    out.stack.push(0);
-    let acceptance = (0.5 * theta).sin();
-    while let Some(id) = out.stack.pop() {
-        let node = &tree.nodes[id as usize];
-        let d = distance(node.com, bucket.centre);
-        let extent = node.b_max + bucket.radius;
-        let far_enough =
-            extent < acceptance * d && d > extent + node.softening_max + bucket.softening_max;
-        if far_enough && node.count() >= MIN_CELL_PARTICLES {
-            let r = [
-                bucket.centre[0] - node.com[0],
-                bucket.centre[1] - node.com[1],
-                bucket.centre[2] - node.com[2],
-            ];
-            local_add_cell(&mut out.local, &tree.moments[id as usize], r);
-        } else if node.is_leaf() {
-            out.ranges.push((node.start, node.end));
-        } else {
-            // Right first so that the left child is visited first.
-            out.stack.push(node.right);
-            out.stack.push(node.left);
-        }
-    }
-}
-
-/// Field at slot `s` of the bucket the interactions were gathered for.
-#[inline]
-fn field_at_slot(tree: &Tree, s: usize, bucket: &Bucket, found: &Interactions) -> ([f64; 3], f64) {
-    let x = tree.position[s];
-    let offset = [x[0] - bucket.centre[0], x[1] - bucket.centre[1], x[2] - bucket.centre[2]];
-    let (mut acc, mut potential) = local_field(&found.local, offset);
-    let eps_s = tree.softening[s];
-    for &(start, end) in &found.ranges {
-        for j in start as usize..end as usize {
-            if j == s {
-                continue;
+    /// Field at every slot of target node `t`, written to `out` (its slots in order).
+    fn descend(&self, t_id: u32, checks: &[u32], local: Local, out: &mut [([f64; 3], f64)]) {
+        let tree = self.tree;
+        let t = &tree.nodes[t_id as usize];
+        let t_centre = t.centre();
+        let is_group = t.is_leaf() || t.count() <= TARGET_GROUP_SIZE;
+        let mut local = local;
+        let mut kept = Vec::with_capacity(checks.len());
+        let mut direct = Vec::new();
+        let mut queue: Vec<u32> = checks.iter().rev().copied().collect();
+        while let Some(s_id) = queue.pop() {
+            let s = &tree.nodes[s_id as usize];
+            if self.well_separated(s, t, t_centre) {
+                let r = [t_centre[0] - s.com[0], t_centre[1] - s.com[1], t_centre[2] - s.com[2]];
+                local_add_cell(&mut local, &tree.moments[s_id as usize], r);
+            } else if is_group {
+                if s.is_leaf() {
+                    direct.push((s.start, s.end));
+                } else {
+                    queue.push(s.right);
+                    queue.push(s.left);
+                }
+            } else if !s.is_leaf() && s.b_max >= t.radius {
+                queue.push(s.right);
+                queue.push(s.left);
+            } else {
+                kept.push(s_id);
             }
-            let y = tree.position[j];
-            let d = [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let (k, phi) = softened_pair(r2, 0.5 * (eps_s + tree.softening[j]));
-            let m = tree.mass[j];
-            acc[0] -= m * k * d[0];
-            acc[1] -= m * k * d[1];
-            acc[2] -= m * k * d[2];
-            potential += m * phi;
+        }
+        if is_group {
+            let sources = Sources::gather(tree, &direct, t);
+            for (k, slot) in (t.start as usize..t.end as usize).enumerate() {
+                let x = tree.position[slot];
+                let offset = [x[0] - t_centre[0], x[1] - t_centre[1], x[2] - t_centre[2]];
+                let (mut acc, mut potential) = local_field(&local, offset);
+                let (pair_acc, pair_potential) = sources.pull_on(x, tree.softening[slot], k);
+                for i in 0..3 {
+                    acc[i] += pair_acc[i];
+                }
+                potential += pair_potential;
+                out[k] = (acc, potential);
+            }
+            return;
+        }
+        let (left, right) = (&tree.nodes[t.left as usize], &tree.nodes[t.right as usize]);
+        let shift = |child: &Node| {
+            let c = child.centre();
+            local_shifted(&local, [c[0] - t_centre[0], c[1] - t_centre[1], c[2] - t_centre[2]])
+        };
+        let (local_left, local_right) = (shift(left), shift(right));
+        let (out_left, out_right) = out.split_at_mut(left.count());
+        if t.count() >= PARALLEL_MIN_PARTICLES {
+            rayon::join(
+                || self.descend(t.left, &kept, local_left, out_left),
+                || self.descend(t.right, &kept, local_right, out_right),
+            );
+        } else {
+            self.descend(t.left, &kept, local_left, out_left);
+            self.descend(t.right, &kept, local_right, out_right);
         }
     }
-    (acc, potential)
 }
 
-/// The largest nodes of at most `group_size` particles (or leaves), in slot order.
-pub fn target_groups(tree: &Tree, group_size: usize) -> Vec<u32> {
-    let mut groups = Vec::new();
-    let mut stack = vec![0u32];
-    while let Some(id) = stack.pop() {
-        let node = &tree.nodes[id as usize];
-        if node.is_leaf() || node.count() <= group_size {
-            groups.push(id);
-        } else {
-            stack.push(node.right);
-            stack.push(node.left);
+/// The particles a target group sums pair by pair, copied side by side
+/// (structure of arrays) so that the pair loop runs over long unit strides.
+#[derive(Default)]
+struct Sources {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    mass: Vec<f64>,
+    softening: Vec<f64>,
+    /// For each particle of the target group, the index of its own entry.
+    own_entry: Vec<Option<usize>>,
+}
+
+impl Sources {
+    fn gather(tree: &Tree, ranges: &[(u32, u32)], group: &Node) -> Sources {
+        let mut out = Sources { own_entry: vec![None; group.count()], ..Sources::default() };
+        let own = group.start as usize..group.end as usize;
+        for &(start, end) in ranges {
+            for j in start as usize..end as usize {
+                if own.contains(&j) {
+                    out.own_entry[j - own.start] = Some(out.x.len());
+                }
+                let p = tree.position[j];
+                out.x.push(p[0]);
+                out.y.push(p[1]);
+                out.z.push(p[2]);
+                out.mass.push(tree.mass[j]);
+                out.softening.push(tree.softening[j]);
+            }
         }
+        out
     }
-    groups
+
+    /// Acceleration and potential at `x` (softening `eps`), the `member`-th
+    /// particle of the target group, from all entries but its own.
+    fn pull_on(&self, x: [f64; 3], eps: f64, member: usize) -> ([f64; 3], f64) {
+        let mut lanes = PairSums::default();
+        match self.own_entry[member] {
+            Some(p) => {
+                lanes.add(x, eps, self.range(0, p));
+                lanes.add(x, eps, self.range(p + 1, self.x.len()));
+            }
+            None => lanes.add(x, eps, self.range(0, self.x.len())),
+        }
+        lanes.total()
+    }
+
+    fn range(&self, a: usize, b: usize) -> SourceSlice<'_> {
+        SourceSlice {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            mass: &self.mass,
+            softening: &self.softening,
+        }
+        .range(a, b)
+    }
 }
 
 /// Gravity of every particle of the tree from all the others, in tree-slot order.
 pub fn tree_field_by_slot(tree: &Tree, theta: f64) -> Vec<([f64; 3], f64)> {
-    target_groups(tree, TARGET_GROUP_SIZE)
-        .par_iter()
-        .map_init(Interactions::default, |found, &leaf| {
-            let leaf = &tree.nodes[leaf as usize];
-            let bucket = Bucket::of(tree, leaf);
-            walk(tree, &bucket, theta, found);
-            (leaf.start as usize..leaf.end as usize)
-                .map(|s| field_at_slot(tree, s, &bucket, found))
-                .collect::<Vec<_>>()
-        })
-        .flatten_iter()
-        .collect()
+    let mut out = vec![([0.0; 3], 0.0); tree.len()];
+    let walk = Walk { tree, acceptance: (0.5 * theta).sin() };
+    walk.descend(0, &[0], [0.0; N_MOMENTS], &mut out);
+    out
 }
 
 /// Gravity of every particle from all the others by the tree, in the caller's order.
@@ -205,26 +236,24 @@ pub fn tree_field(particles: PointMasses<'_>, theta: f64) -> Result<GravityField
 
 /// Gravity of every particle from all the others by summation over all pairs.
 pub fn direct_field(particles: PointMasses<'_>) -> GravityField {
-    let (pos, mass, eps) = (particles.position, particles.mass, particles.softening);
-    let (acceleration, potential) = (0..particles.len())
+    let pos = particles.position;
+    let column = |axis: usize| pos.iter().map(|p| p[axis]).collect::<Vec<f64>>();
+    let (x, y, z) = (column(0), column(1), column(2));
+    let all = |a: usize, b: usize| SourceSlice {
+        x: &x[a..b],
+        y: &y[a..b],
+        z: &z[a..b],
+        mass: &particles.mass[a..b],
+        softening: &particles.softening[a..b],
+    };
+    let n = particles.len();
+    let (acceleration, potential) = (0..n)
         .into_par_iter()
         .map(|i| {
-            let x = pos[i];
-            let mut acc = [0.0f64; 3];
-            let mut potential = 0.0;
-            for j in 0..pos.len() {
-                if j == i {
-                    continue;
-                }
-                let d = [x[0] - pos[j][0], x[1] - pos[j][1], x[2] - pos[j][2]];
-                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let (k, phi) = softened_pair(r2, 0.5 * (eps[i] + eps[j]));
-                acc[0] -= mass[j] * k * d[0];
-                acc[1] -= mass[j] * k * d[1];
-                acc[2] -= mass[j] * k * d[2];
-                potential += mass[j] * phi;
-            }
-            (acc, potential)
+            let mut lanes = PairSums::default();
+            lanes.add(pos[i], particles.softening[i], all(0, i));
+            lanes.add(pos[i], particles.softening[i], all(i + 1, n));
+            lanes.total()
         })
         .unzip();
     GravityField { acceleration, potential }

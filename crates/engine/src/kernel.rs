@@ -41,16 +41,41 @@ pub fn sph_kernel_dw_dr(r: f64, h: f64) -> f64 {
     }
 }
 
+#[inline(always)]
+fn force_factor_inner(u: f64) -> f64 {
+    let u2 = u * u;
+    4.0 / 3.0 - 1.2 * u2 + 0.5 * u2 * u
+}
+
+/// f(u) for 1 ≤ u < 2, given u and 1/u.
+#[inline(always)]
+fn force_factor_outer(u: f64, inv_u: f64) -> f64 {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    8.0 / 3.0 - 3.0 * u + 1.2 * u2 - u3 * (1.0 / 6.0) - inv_u * inv_u * inv_u * (1.0 / 15.0)
+}
+
+#[inline(always)]
+fn potential_factor_inner(u: f64) -> f64 {
+    let u2 = u * u;
+    2.0 / 3.0 * u2 - 0.3 * u2 * u2 + 0.1 * u2 * u2 * u - 1.4
+}
+
+/// g(u) for 1 ≤ u < 2, given u and 1/u.
+#[inline(always)]
+fn potential_factor_outer(u: f64, inv_u: f64) -> f64 {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    4.0 / 3.0 * u2 - u3 + 0.3 * u2 * u2 - u3 * u2 * (1.0 / 30.0) - 1.6 + inv_u * (1.0 / 15.0)
+}
+
 /// Softened force factor f(u), u = r/ε: the acceleration is −G m r_vec/ε³ · f(u).
 #[inline]
 pub fn softened_force_factor(u: f64) -> f64 {
     if u < 1.0 {
-        let u2 = u * u;
-        4.0 / 3.0 - 1.2 * u2 + 0.5 * u2 * u
+        force_factor_inner(u)
     } else if u < 2.0 {
-        let u2 = u * u;
-        let u3 = u2 * u;
-        8.0 / 3.0 - 3.0 * u + 1.2 * u2 - u3 / 6.0 - 1.0 / (15.0 * u3)
+        force_factor_outer(u, 1.0 / u)
     } else {
         1.0 / (u * u * u)
     }
@@ -60,12 +85,9 @@ pub fn softened_force_factor(u: f64) -> f64 {
 #[inline]
 pub fn softened_potential_factor(u: f64) -> f64 {
     if u < 1.0 {
-        let u2 = u * u;
-        2.0 / 3.0 * u2 - 0.3 * u2 * u2 + 0.1 * u2 * u2 * u - 1.4
+        potential_factor_inner(u)
     } else if u < 2.0 {
-        let u2 = u * u;
-        let u3 = u2 * u;
-        4.0 / 3.0 * u2 - u3 + 0.3 * u2 * u2 - u3 * u2 / 30.0 - 1.6 + 1.0 / (15.0 * u)
+        potential_factor_outer(u, 1.0 / u)
     } else {
         -1.0 / u
     }
@@ -76,19 +98,23 @@ pub fn softened_potential_factor(u: f64) -> f64 {
 /// Returns `(k, φ)` with the acceleration on a equal to −k · (x_a − x_b) and
 /// φ the potential at a; `r2` is the squared separation and `eps` the pair's
 /// softening length. The Newtonian branch skips the polynomials.
-#[inline]
+/// `pair_sum` repeats these operations in SIMD form: change both together.
+#[inline(always)]
 pub fn softened_pair(r2: f64, eps: f64) -> (f64, f64) {
     let r = r2.sqrt();
+    let inv_r = 1.0 / r;
     if r >= 2.0 * eps {
-        let inv_r = 1.0 / r;
         (inv_r * inv_r * inv_r, -inv_r)
     } else {
         let inv_eps = 1.0 / eps;
         let u = r * inv_eps;
-        (
-            inv_eps * inv_eps * inv_eps * softened_force_factor(u),
-            inv_eps * softened_potential_factor(u),
-        )
+        let inv_u = eps * inv_r;
+        let (f, g) = if u < 1.0 {
+            (force_factor_inner(u), potential_factor_inner(u))
+        } else {
+            (force_factor_outer(u, inv_u), potential_factor_outer(u, inv_u))
+        };
+        (inv_eps * inv_eps * inv_eps * f, inv_eps * g)
     }
 }
 

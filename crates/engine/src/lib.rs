@@ -6,6 +6,7 @@ pub mod error;
 pub mod gravity;
 pub mod kernel;
 pub mod multipole;
+pub mod pair_sum;
 pub mod particles;
 pub mod tree;
 

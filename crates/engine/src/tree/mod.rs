@@ -35,9 +35,22 @@ pub struct Node {
     pub b_max: f64,
     /// Largest softening length of the cell's particles (AU).
     pub softening_max: f64,
+    /// Upper bound on the distance of any particle of the cell from its box
+    /// centre (AU): the cell's extent when it receives a local expansion.
+    pub radius: f64,
 }
 
 impl Node {
+    /// Centre of the cell's bounding box (AU), where its local expansion is taken.
+    #[inline]
+    pub fn centre(&self) -> [f64; 3] {
+        [
+            0.5 * (self.lo[0] + self.hi[0]),
+            0.5 * (self.lo[1] + self.hi[1]),
+            0.5 * (self.lo[2] + self.hi[2]),
+        ]
+    }
+
     /// True for a bucket (a node without children).
     #[inline]
     pub fn is_leaf(&self) -> bool {

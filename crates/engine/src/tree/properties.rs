@@ -52,9 +52,12 @@ fn leaf_properties(tree: &Tree, node: &Node) -> (Node, Moments) {
     out.com = centre_of_mass(weighted, out.mass, out.lo, out.hi);
     let mut moments = [0.0; N_MOMENTS];
     out.b_max = 0.0;
+    out.radius = 0.0;
+    let centre = out.centre();
     for s in slots {
         moments_add_particle(&mut moments, out.com, tree.position[s], tree.mass[s]);
         out.b_max = out.b_max.max(distance(out.com, tree.position[s]));
+        out.radius = out.radius.max(distance(centre, tree.position[s]));
     }
     (out, moments)
 }
@@ -91,6 +94,10 @@ pub(super) fn compute(tree: &mut Tree) {
         let through_children = (distance(node.com, left.com) + left.b_max)
             .max(distance(node.com, right.com) + right.b_max);
         node.b_max = through_children.min(farthest_corner(node.com, node.lo, node.hi));
+        let centre = node.centre();
+        let radius_through_children = (distance(centre, left.centre()) + left.radius)
+            .max(distance(centre, right.centre()) + right.radius);
+        node.radius = radius_through_children.min(farthest_corner(centre, node.lo, node.hi));
         let mut moments = [0.0; N_MOMENTS];
         moments_add_shifted(&mut moments, node.com, left.com, &tree.moments[l]);
         moments_add_shifted(&mut moments, node.com, right.com, &tree.moments[r]);
