@@ -2,12 +2,15 @@
 //!
 //! Code units throughout: length AU, mass Msun, G = 1 (time unit 1 yr/2π).
 
+pub mod eos;
 pub mod error;
 pub mod gravity;
 pub mod kernel;
 pub mod multipole;
+pub mod neighbours;
 pub mod pair_sum;
 pub mod particles;
+pub mod sph;
 pub mod tree;
 
 pub use error::{EngineError, Result};

@@ -2,18 +2,21 @@
 
 mod error;
 
+use engine::eos::{Cooling, Eos};
 use engine::gravity::{direct_field, tree_field, GravityField};
 use engine::particles::PointMasses;
+use engine::sph::{hydro, Gas, SphParams};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use error::{to_py_err, InvalidArgumentError};
 
-/// Views an (N, 3) C-contiguous float64 array as N points without copying.
+/// Views an (N, 3) C-contiguous float64 array as N vectors without copying.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; 3]]> {
     let shape = array.shape();
     if shape.len() != 2 || shape[1] != 3 {
@@ -87,6 +90,145 @@ fn gravity_field<'py>(
     Ok((acc, field.potential.into_pyarray(py)))
 }
 
+/// Builds an equation of state from its name and parameters.
+#[allow(clippy::too_many_arguments)]
+fn equation_of_state(
+    name: &str,
+    profile_radius: Option<Vec<f64>>,
+    profile_temperature: Option<Vec<f64>>,
+    centre: [f64; 3],
+    gamma: f64,
+    temperature_max: Option<f64>,
+) -> PyResult<Eos> {
+    Ok(match name {
+        "isothermal-profile" => Eos::IsothermalProfile {
+            radius: profile_radius.ok_or_else(|| {
+                InvalidArgumentError::new_err("profile_radius: required by isothermal-profile")
+            })?,
+            temperature: profile_temperature.ok_or_else(|| {
+                InvalidArgumentError::new_err("profile_temperature: required by isothermal-profile")
+            })?,
+            centre,
+        },
+        "isothermal-fixed" => Eos::IsothermalFixed,
+        "adiabatic" => Eos::Adiabatic { gamma },
+        "adiabatic-capped" => Eos::AdiabaticCapped {
+            gamma,
+            temperature_max: temperature_max.ok_or_else(|| {
+                InvalidArgumentError::new_err("temperature_max: required by adiabatic-capped")
+            })?,
+        },
+        other => {
+            return Err(InvalidArgumentError::new_err(format!(
+                "eos: unknown equation of state {other:?} (expected isothermal-profile, \
+                 isothermal-fixed, adiabatic or adiabatic-capped)"
+            )))
+        }
+    })
+}
+
+/// Smoothing lengths, densities, thermal state and hydro forces of gas particles.
+#[pyfunction]
+#[pyo3(signature = (pos, vel, mass, thermal, h, eos, profile_radius, profile_temperature, centre,
+    gamma, temperature_max, kelvin_per_c2, n_neighbours, alpha, beta, eta, balsara, two_d,
+    threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn sph_hydro<'py>(
+    py: Python<'py>,
+    pos: PyReadonlyArray2<'py, f64>,
+    vel: PyReadonlyArray2<'py, f64>,
+    mass: PyReadonlyArray1<'py, f64>,
+    thermal: PyReadonlyArray1<'py, f64>,
+    h: Option<PyReadonlyArray1<'py, f64>>,
+    eos: &str,
+    profile_radius: Option<Vec<f64>>,
+    profile_temperature: Option<Vec<f64>>,
+    centre: [f64; 3],
+    gamma: f64,
+    temperature_max: Option<f64>,
+    kelvin_per_c2: f64,
+    n_neighbours: usize,
+    alpha: f64,
+    beta: f64,
+    eta: f64,
+    balsara: bool,
+    two_d: bool,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let eos = equation_of_state(
+        eos,
+        profile_radius,
+        profile_temperature,
+        centre,
+        gamma,
+        temperature_max,
+    )?;
+    let gas = Gas {
+        position: as_points(&pos, "pos")?,
+        velocity: as_points(&vel, "vel")?,
+        mass: as_values(&mass, "mass")?,
+        thermal: as_values(&thermal, "thermal")?,
+    };
+    let smoothing = match &h {
+        Some(array) => Some(as_values(array, "h")?),
+        None => None,
+    };
+    let params = SphParams { n_neighbours, alpha, beta, eta, balsara, two_d };
+    let result = py
+        .detach(|| with_threads(threads, || hydro(gas, smoothing, &eos, kelvin_per_c2, &params)))?
+        .map_err(to_py_err)?;
+    let out = PyDict::new(py);
+    let n = result.pressure.len();
+    out.set_item("h", result.density.h.into_pyarray(py))?;
+    out.set_item("rho", result.density.rho.into_pyarray(py))?;
+    out.set_item("div_v", result.density.div_v.into_pyarray(py))?;
+    out.set_item("curl_v", result.density.curl_v.into_pyarray(py))?;
+    out.set_item("pressure", result.pressure.into_pyarray(py))?;
+    out.set_item("sound_speed", result.sound_speed.into_pyarray(py))?;
+    out.set_item("temperature", result.temperature.into_pyarray(py))?;
+    let acc: Vec<f64> = result.forces.acceleration.into_iter().flatten().collect();
+    out.set_item("acc", acc.into_pyarray(py).reshape([n, 3])?)?;
+    out.set_item("du_dt", result.forces.du_dt.into_pyarray(py))?;
+    out.set_item("balsara", result.forces.balsara.into_pyarray(py))?;
+    out.set_item("mu_max", result.forces.mu_max.into_pyarray(py))?;
+    Ok(out)
+}
+
+/// Internal energy after cooling alone for `dt` (exact exponential decay, floored).
+#[pyfunction]
+#[pyo3(signature = (pos, u, dt, floor, cooling_time=None, cooling_beta=None, star_mass=1.0, centre=[0.0, 0.0, 0.0]))]
+#[allow(clippy::too_many_arguments)]
+fn cooled_internal_energy<'py>(
+    py: Python<'py>,
+    pos: PyReadonlyArray2<'py, f64>,
+    u: PyReadonlyArray1<'py, f64>,
+    dt: f64,
+    floor: PyReadonlyArray1<'py, f64>,
+    cooling_time: Option<f64>,
+    cooling_beta: Option<f64>,
+    star_mass: f64,
+    centre: [f64; 3],
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let cooling = match (cooling_time, cooling_beta) {
+        (Some(time), None) => Cooling::Constant { time },
+        (None, Some(beta)) => Cooling::Beta { beta, star_mass, centre },
+        (None, None) => Cooling::None,
+        _ => {
+            return Err(InvalidArgumentError::new_err(
+                "cooling_time: give either cooling_time or cooling_beta, not both",
+            ))
+        }
+    };
+    cooling.check().map_err(to_py_err)?;
+    let (pos, u, floor) =
+        (as_points(&pos, "pos")?, as_values(&u, "u")?, as_values(&floor, "floor")?);
+    if u.len() != pos.len() || floor.len() != pos.len() {
+        return Err(InvalidArgumentError::new_err("u: u, floor and pos must have the same length"));
+    }
+    let out: Vec<f64> = (0..u.len()).map(|i| cooling.cooled(pos[i], u[i], dt, floor[i])).collect();
+    Ok(out.into_pyarray(py))
+}
+
 /// Number of threads the engine uses when no thread count is given.
 #[pyfunction]
 fn default_thread_count() -> usize {
@@ -100,5 +242,8 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_THETA", engine::gravity::DEFAULT_THETA)?;
     m.add_function(wrap_pyfunction!(gravity_field, m)?)?;
     m.add_function(wrap_pyfunction!(default_thread_count, m)?)?;
+    m.add_function(wrap_pyfunction!(sph_hydro, m)?)?;
+    m.add_function(wrap_pyfunction!(cooled_internal_energy, m)?)?;
+    m.add("DEFAULT_NEIGHBOURS", engine::sph::DEFAULT_NEIGHBOURS)?;
     Ok(())
 }

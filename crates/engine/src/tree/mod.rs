@@ -107,6 +107,24 @@ impl Tree {
         self.order.is_empty()
     }
 
+    /// The largest value of a per-particle quantity (given in slot order)
+    /// within each node, e.g. the smoothing length for ball searches.
+    pub fn max_per_node(&self, values_by_slot: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NEG_INFINITY; self.nodes.len()];
+        for id in (0..self.nodes.len()).rev() {
+            let node = &self.nodes[id];
+            out[id] = if node.is_leaf() {
+                values_by_slot[node.start as usize..node.end as usize]
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                out[node.left as usize].max(out[node.right as usize])
+            };
+        }
+        out
+    }
+
     /// Takes new positions, masses and softenings of the same particles (in the
     /// caller's order) and recomputes every node's box, mass, centre of mass,
     /// moments and bounds while keeping the tree's topology: O(N), for use

@@ -1,3 +1,4 @@
+#![allow(dead_code)]
 //! Shared fixtures for the engine's integration tests.
 
 /// A small deterministic generator (SplitMix64) for test configurations.

@@ -1,0 +1,102 @@
+//! The gas tree with smoothing lengths and symmetric neighbour lists.
+
+use rayon::prelude::*;
+
+use crate::ensure_argument;
+use crate::error::Result;
+use crate::neighbours::{kth_neighbour_distance, mutual_ball};
+use crate::particles::PointMasses;
+use crate::tree::{Tree, DEFAULT_BUCKET_SIZE};
+
+/// Gas particles in tree order with their smoothing lengths and, for each,
+/// the sorted slots b with r_ab < 2 max(h_a, h_b) (itself included).
+pub struct Neighbourhood {
+    pub tree: Tree,
+    /// Smoothing length of each slot (AU).
+    pub h: Vec<f64>,
+    /// Neighbour lists in compressed form: slot s has `list[offset[s]..offset[s + 1]]`.
+    pub offset: Vec<usize>,
+    pub list: Vec<u32>,
+}
+
+impl Neighbourhood {
+    /// Builds the tree over the gas and finds smoothing lengths and neighbours.
+    pub fn new(
+        position: &[[f64; 3]],
+        mass: &[f64],
+        smoothing: Option<&[f64]>,
+        n_neighbours: usize,
+    ) -> Result<Neighbourhood> {
+        let unit = vec![1.0; position.len()];
+        let tree = Tree::build(PointMasses::new(position, mass, &unit)?, DEFAULT_BUCKET_SIZE);
+        let h: Vec<f64> = match smoothing {
+            Some(given) => {
+                ensure_argument!(
+                    given.len() == position.len(),
+                    "h",
+                    "has {} entries but pos has {} particles",
+                    given.len(),
+                    position.len()
+                );
+                if let Some(i) = given.iter().position(|h| !(h.is_finite() && *h > 0.0)) {
+                    ensure_argument!(
+                        false,
+                        "h",
+                        "particle {i} has h = {} (expected > 0)",
+                        given[i]
+                    );
+                }
+                tree.order.iter().map(|&i| given[i as usize]).collect()
+            }
+            None => (0..tree.len())
+                .into_par_iter()
+                .map(|s| 0.5 * kth_neighbour_distance(&tree, s, n_neighbours))
+                .collect(),
+        };
+        if let Some(s) = h.iter().position(|&h| h <= 0.0) {
+            ensure_argument!(
+                false,
+                "pos",
+                "particle {} has {} others at its own position: its smoothing length is 0",
+                tree.order[s],
+                n_neighbours
+            );
+        }
+        let reach: Vec<f64> = h.iter().map(|h| 2.0 * h).collect();
+        let reach_max = tree.max_per_node(&reach);
+        let lists: Vec<Vec<u32>> = (0..tree.len())
+            .into_par_iter()
+            .map_init(Vec::new, |scratch, s| {
+                mutual_ball(&tree, s, &reach, &reach_max, scratch);
+                scratch.clone()
+            })
+            .collect();
+        let mut offset = Vec::with_capacity(lists.len() + 1);
+        offset.push(0);
+        for l in &lists {
+            offset.push(offset.last().unwrap() + l.len());
+        }
+        let list = lists.concat();
+        Ok(Neighbourhood { tree, h, offset, list })
+    }
+
+    /// Neighbour slots of slot `s` (itself included).
+    #[inline]
+    pub fn neighbours(&self, s: usize) -> &[u32] {
+        &self.list[self.offset[s]..self.offset[s + 1]]
+    }
+
+    /// Scatters values computed per slot back to the caller's order.
+    pub fn to_caller_order<T: Copy + Default>(&self, by_slot: &[T]) -> Vec<T> {
+        let mut out = vec![T::default(); by_slot.len()];
+        for (&i, &v) in self.tree.order.iter().zip(by_slot) {
+            out[i as usize] = v;
+        }
+        out
+    }
+
+    /// Gathers caller-ordered values into slot order.
+    pub fn to_slot_order<T: Copy>(&self, by_caller: &[T]) -> Vec<T> {
+        self.tree.order.iter().map(|&i| by_caller[i as usize]).collect()
+    }
+}
