@@ -1,6 +1,5 @@
 //! Times tree construction and the walk on the test disk: `cargo run --release --example profile_gravity N`.
 #[path = "../tests/common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 
 use engine::gravity::tree_field_by_slot;

@@ -2,6 +2,9 @@
 //!
 //! Code units throughout: length AU, mass Msun, G = 1 (time unit 1 yr/2π).
 
+// Numerical loops index several arrays (components, slots) by one index.
+#![allow(clippy::needless_range_loop)]
+
 pub mod eos;
 pub mod error;
 pub mod gravity;
