@@ -30,6 +30,12 @@ def test_exactly_n_neighbours_within_2h():
         assert np.all(inside == n)
 
 
+def test_smoothing_lengths_alone_match_the_density_loop():
+    pos = np.random.default_rng(8).normal(size=(2000, 3))
+    _, h = sph.density(pos, np.ones(len(pos)))
+    assert np.array_equal(sph.smoothing_lengths(pos), h)
+
+
 def random_gas(n=2000, seed=6):
     rng = np.random.default_rng(seed)
     return rng.normal(size=(n, 3)) * 3 + [10, 0, 0], rng.normal(size=(n, 3)), np.full(n, 1e-6)

@@ -175,6 +175,13 @@ def density(
     return result.rho, result.h
 
 
+def smoothing_lengths(
+    pos: ArrayLike, n_neighbours: int = DEFAULT_NEIGHBOURS, threads: int | None = None
+) -> np.ndarray:
+    """Smoothing lengths (AU): half the distance to the ``n_neighbours``-th nearest other."""
+    return _engine.sph_smoothing_lengths(_vectors(pos, "pos"), int(n_neighbours), threads)
+
+
 def cooled_internal_energy(
     pos: ArrayLike,
     u: ArrayLike,

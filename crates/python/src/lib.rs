@@ -194,6 +194,22 @@ fn sph_hydro<'py>(
     Ok(out)
 }
 
+/// Smoothing lengths alone: half the distance to the n-th nearest other particle.
+#[pyfunction]
+#[pyo3(signature = (pos, n_neighbours, threads=None))]
+fn sph_smoothing_lengths<'py>(
+    py: Python<'py>,
+    pos: PyReadonlyArray2<'py, f64>,
+    n_neighbours: usize,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let pos = as_points(&pos, "pos")?;
+    let h = py
+        .detach(|| with_threads(threads, || engine::sph::smoothing_lengths(pos, n_neighbours)))?
+        .map_err(to_py_err)?;
+    Ok(h.into_pyarray(py))
+}
+
 /// Internal energy after cooling alone for `dt` (exact exponential decay, floored).
 #[pyfunction]
 #[pyo3(signature = (pos, u, dt, floor, cooling_time=None, cooling_beta=None, star_mass=1.0, centre=[0.0, 0.0, 0.0]))]
@@ -243,6 +259,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gravity_field, m)?)?;
     m.add_function(wrap_pyfunction!(default_thread_count, m)?)?;
     m.add_function(wrap_pyfunction!(sph_hydro, m)?)?;
+    m.add_function(wrap_pyfunction!(sph_smoothing_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(cooled_internal_energy, m)?)?;
     m.add("DEFAULT_NEIGHBOURS", engine::sph::DEFAULT_NEIGHBOURS)?;
     Ok(())

@@ -143,6 +143,32 @@ impl Gas<'_> {
     }
 }
 
+/// Smoothing lengths h (AU) alone, in the caller's order: half the distance
+/// to the `n_neighbours`-th nearest other particle.
+pub fn smoothing_lengths(position: &[[f64; 3]], n_neighbours: usize) -> Result<Vec<f64>> {
+    let unit = vec![1.0; position.len()];
+    let particles = crate::particles::PointMasses::new(position, &unit, &unit)?;
+    ensure_argument!(
+        n_neighbours >= 1 && n_neighbours < position.len(),
+        "n_neighbours",
+        "{n_neighbours} is not allowed for {} particles (expected 1 <= n_neighbours < N)",
+        position.len()
+    );
+    let tree = crate::tree::Tree::build(particles, crate::tree::DEFAULT_BUCKET_SIZE);
+    let by_slot: Vec<f64> = {
+        use rayon::prelude::*;
+        (0..tree.len())
+            .into_par_iter()
+            .map(|s| 0.5 * crate::neighbours::kth_neighbour_distance(&tree, s, n_neighbours))
+            .collect()
+    };
+    let mut out = vec![0.0; by_slot.len()];
+    for (&i, h) in tree.order.iter().zip(by_slot) {
+        out[i as usize] = h;
+    }
+    Ok(out)
+}
+
 /// Smoothing lengths, densities, thermal state and hydro forces of the gas.
 ///
 /// `smoothing` optionally gives the smoothing lengths (AU, > 0) instead of
