@@ -141,3 +141,44 @@ def test_planet_outside_the_disk_when_allowed():
     planet = ic.Planet(semi_major_axis_au=30, allow_outside_disk=True)
     snap = ic.disk(STAR, DISK, [planet], n_particles=1000)
     assert np.linalg.norm(snap.planets["pos"][0]) == pytest.approx(30)
+
+
+def test_the_disk_starts_in_radial_equilibrium():
+    """Gravity (tree, star included) and SPH pressure balance v_φ²/R.
+
+    SPEC §7 asks for 2%; the median in each radial bin is held to 0.5%, below
+    the size of the pressure correction (2.5 η_H² ≈ 0.6%, checked too).
+    """
+    from protodisk import gravity, sph
+
+    snap = ic.disk(STAR, DISK, [], n_particles=100_000, seed=11)
+    gas, star = snap.gas, snap.star
+    pos = np.vstack([gas["pos"], star["pos"]])
+    mass = np.append(gas["mass"], star["mass"])
+    softening = np.append(gas["softening"], star["softening"])
+    acc, _ = gravity.accelerations(pos, mass, softening)
+    radius_table, temperature_table = sph.power_law_temperature_table(
+        float(ic.disk.__globals__["temperature"](np.array([1.0]), STAR, DISK)[0])
+    )
+    hydro = sph.hydro(
+        gas["pos"],
+        gas["vel"],
+        gas["mass"],
+        gas["temperature"],
+        "isothermal-profile",
+        profile_radius_au=radius_table,
+        profile_temperature_k=temperature_table,
+    )
+    total = acc[:-1] + hydro.acc
+    radius = np.hypot(gas["pos"][:, 0], gas["pos"][:, 1])
+    radial = (total[:, 0] * gas["pos"][:, 0] + total[:, 1] * gas["pos"][:, 1]) / radius
+    v_phi2 = gas["vel"][:, 0] ** 2 + gas["vel"][:, 1] ** 2
+    balance = -radial * radius / v_phi2 - 1
+    edges = np.geomspace(2.0, 20.0, 10)
+    which = np.digitize(radius, edges)
+    for k in range(1, len(edges)):
+        assert abs(np.median(balance[which == k])) < 0.005, (edges[k - 1], edges[k])
+    # Without the pressure force the same velocities are off by more than that.
+    gravity_only = (acc[:-1, 0] * gas["pos"][:, 0] + acc[:-1, 1] * gas["pos"][:, 1]) / radius
+    bulk = (radius > 2) & (radius < 20)
+    assert abs(np.median((-gravity_only * radius / v_phi2 - 1)[bulk])) > 0.005

@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -152,11 +152,6 @@ def disk_mass_for_toomre_q(q_min: float, star: Star, disk: Disk) -> float:
     return disk.mass_msun * q_now / q_min
 
 
-def _gas_softening(disk: Disk, n_particles: int) -> float:
-    particle_mass = disk.mass_msun / n_particles
-    return (particle_mass / (4.0 / 3.0 * math.pi * disk.softening_density_msun_au3)) ** (1 / 3)
-
-
 def hill_radius(semi_major_axis_au: float, planet_mass_msun: float, star_mass_msun: float) -> float:
     """Hill radius r_H = a (M_p/(3 M_*))^(1/3), AU."""
     return semi_major_axis_au * (planet_mass_msun / (3.0 * star_mass_msun)) ** (1.0 / 3.0)
@@ -175,15 +170,18 @@ def _check(planets: Sequence[Planet], disk: Disk, n_particles: int) -> None:
 
 
 def _planet_state(
-    planet: Planet, star: Star, disk: Disk
+    planet: Planet, star: Star, disk_acceleration: Callable[[float], float]
 ) -> tuple[float, np.ndarray, np.ndarray, float]:
-    """Mass (Msun), position (AU), velocity (code) and softening (AU) of a planet."""
+    """Mass (Msun), position (AU), velocity (code) and softening (AU) of a planet.
+
+    A circular orbit also feels ``disk_acceleration(a)``, the disk's radial pull.
+    """
     mass = units.mjup_to_msun(planet.mass_mjup)
     a, e = planet.semi_major_axis_au, planet.eccentricity
     radius = a * (1.0 - e)  # starts at periapsis
     mu = units.G * (star.mass_msun + mass)
     if e == 0.0:
-        speed2 = mu / a - a * float(disk_gravity(np.array([a]), disk)[0])
+        speed2 = mu / a - a * disk_acceleration(a)
     else:
         speed2 = mu * (1.0 + e) / radius
     phase, inclination = np.radians(planet.phase_deg), np.radians(planet.inclination_deg)
@@ -198,6 +196,44 @@ def _planet_state(
     )
     softening = planet.softening_au or hill_radius(a, mass, star.mass_msun) / 5.0
     return mass, tilt @ pos, tilt @ vel, softening
+
+
+def with_star_and_planets(
+    gas: dict[str, np.ndarray],
+    star: Star,
+    planets: Sequence[Planet],
+    disk_acceleration: Callable[[float], float],
+    metadata: dict,
+) -> Snapshot:
+    """Adds planets and the star to gas arrays and makes the total momentum zero.
+
+    The star sits at the origin; ids run over gas, then the star, then planets.
+    """
+    n_gas = len(gas["id"])
+    states = [_planet_state(p, star, disk_acceleration) for p in planets]
+    planet_arrays = {
+        "id": np.arange(len(states), dtype=np.int64) + n_gas + 1,
+        "mass": np.array([s[0] for s in states]),
+        "pos": np.array([s[1] for s in states]).reshape(-1, 3),
+        "vel": np.array([s[2] for s in states]).reshape(-1, 3),
+        "softening": np.array([s[3] for s in states]),
+    }
+    momentum = (gas["mass"][:, None] * gas["vel"]).sum(axis=0) + (
+        planet_arrays["mass"][:, None] * planet_arrays["vel"]
+    ).sum(axis=0)
+    star_arrays = {
+        "id": np.array([n_gas], dtype=np.int64),
+        "mass": np.array([star.mass_msun]),
+        "pos": np.zeros((1, 3)),
+        "vel": (-momentum / star.mass_msun)[None, :],
+        "softening": np.array([star.softening_au]),
+    }
+    return Snapshot(gas=gas, star=star_arrays, planets=planet_arrays, metadata=metadata)
+
+
+def gas_softening(gas_mass_msun: float, softening_density_msun_au3: float) -> float:
+    """ε_gas = (m/((4/3)π ρ_soft))^(1/3) of SPEC §3, AU."""
+    return (gas_mass_msun / (4.0 / 3.0 * math.pi * softening_density_msun_au3)) ** (1 / 3)
 
 
 def disk(
@@ -237,31 +273,17 @@ def disk(
     a_star = -units.G * star.mass_msun * radius / (radius**2 + height**2) ** 1.5
     a_pressure = 2.5 * sound_speed_squared(radius, star, disk) / radius
     v_phi = np.sqrt(-radius * (a_star + disk_gravity(radius, disk) + a_pressure))
+    gas_mass = disk.mass_msun / n_particles
     gas = {
         "id": np.arange(n_particles, dtype=np.int64),
-        "mass": np.full(n_particles, disk.mass_msun / n_particles),
+        "mass": np.full(n_particles, gas_mass),
         "pos": np.column_stack([radius * cos_phi, radius * sin_phi, height]),
         "vel": np.column_stack([-v_phi * sin_phi, v_phi * cos_phi, np.zeros(n_particles)]),
-        "softening": np.full(n_particles, _gas_softening(disk, n_particles)),
+        "softening": np.full(
+            n_particles,
+            gas_softening(disk.mass_msun / n_particles, disk.softening_density_msun_au3),
+        ),
         "temperature": temperature(radius, star, disk),
-    }
-    states = [_planet_state(p, star, disk) for p in planets]
-    planet_arrays = {
-        "id": np.arange(len(states), dtype=np.int64) + n_particles + 1,
-        "mass": np.array([s[0] for s in states]),
-        "pos": np.array([s[1] for s in states]).reshape(-1, 3),
-        "vel": np.array([s[2] for s in states]).reshape(-1, 3),
-        "softening": np.array([s[3] for s in states]),
-    }
-    momentum = (gas["mass"][:, None] * gas["vel"]).sum(axis=0) + (
-        planet_arrays["mass"][:, None] * planet_arrays["vel"]
-    ).sum(axis=0)
-    star_arrays = {
-        "id": np.array([n_particles], dtype=np.int64),
-        "mass": np.array([star.mass_msun]),
-        "pos": np.zeros((1, 3)),
-        "vel": (-momentum / star.mass_msun)[None, :],
-        "softening": np.array([star.softening_au]),
     }
     q_planets = [float(toomre_q(p.semi_major_axis_au, star, disk)) for p in planets]
     q_outer = float(toomre_q(_q_radius_outer(disk), star, disk))
@@ -276,4 +298,6 @@ def disk(
         "toomre_q_outer_edge": q_outer,
         "toomre_q_planets": q_planets,
     }
-    return Snapshot(gas=gas, star=star_arrays, planets=planet_arrays, metadata=metadata)
+    return with_star_and_planets(
+        gas, star, planets, lambda a: float(disk_gravity(np.array([a]), disk)[0]), metadata
+    )
