@@ -105,14 +105,15 @@ class Snapshot:
 #: HDF5 group of each family (GADGET particle types; pynbody: gas, star, bh).
 PART_TYPES = {"gas": "PartType0", "star": "PartType4", "planets": "PartType5"}
 
-#: Dataset name, cgs conversion factor and unit of each array.
+#: Dataset name, cgs conversion factor, unit, and the unit in the EAGLE-style
+#: description that pynbody parses (U_L, U_M, U_V: the header's units).
 DATASETS = {
-    "pos": ("Coordinates", units.AU_CM, "AU"),
-    "vel": ("Velocities", units.VELOCITY_UNIT_CM_S, "AU per code time (2π AU/yr)"),
-    "mass": ("Masses", units.MSUN_G, "Msun"),
-    "id": ("ParticleIDs", 1.0, ""),
-    "softening": ("Softening", units.AU_CM, "AU"),
-    "temperature": ("Temperature", 1.0, "K"),
+    "pos": ("Coordinates", units.AU_CM, "AU", "U_L [cm]"),
+    "vel": ("Velocities", units.VELOCITY_UNIT_CM_S, "AU per code time (2π AU/yr)", "U_V [cm s^-1]"),
+    "mass": ("Masses", units.MSUN_G, "Msun", "U_M [g]"),
+    "id": ("ParticleIDs", 1.0, "", ""),
+    "softening": ("Softening", units.AU_CM, "AU", "U_L [cm]"),
+    "temperature": ("Temperature", 1.0, "K", "[K]"),
 }
 
 
@@ -136,6 +137,8 @@ def _write(f: h5py.File, snap: Snapshot) -> None:
     header.attrs["UnitMass_in_g"] = units.MSUN_G
     header.attrs["UnitVelocity_in_cm_per_s"] = units.VELOCITY_UNIT_CM_S
     header.attrs["TimeYears"] = snap.time_years
+    # pynbody takes the time from Time_GYR (in the code's years: 2π code units each).
+    header.attrs["Time_GYR"] = snap.time_years / 1e9
     meta = f.create_group("protodisk")
     meta.attrs["code_version"] = __version__
     meta.attrs["metadata"] = json.dumps(snap.metadata)
@@ -143,11 +146,15 @@ def _write(f: h5py.File, snap: Snapshot) -> None:
     for family, group_name in PART_TYPES.items():
         group = f.create_group(group_name)
         for name, values in getattr(snap, family).items():
-            dataset_name, cgs, unit = DATASETS.get(name, (name, 1.0, ""))
+            dataset_name, cgs, unit, description = DATASETS.get(name, (name, 1.0, "", ""))
             dataset = group.create_dataset(dataset_name, data=values)
             dataset.attrs["protodisk_name"] = name
             dataset.attrs["units"] = unit
             dataset.attrs["Conversion factor to CGS (not including cosmological corrections)"] = cgs
+            dataset.attrs["VarDescription"] = f"{name} {description}"
+            dataset.attrs["CGSConversionFactor"] = cgs
+            dataset.attrs["aexp-scale-exponent"] = 0.0
+            dataset.attrs["h-scale-exponent"] = 0.0
 
 
 def _read(f: h5py.File) -> Snapshot:
