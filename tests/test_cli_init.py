@@ -65,3 +65,19 @@ def test_missing_run_file_and_unlanded_commands(tmp_path):
     assert out.returncode == 1 and "nowhere.toml: no such run file" in out.stderr
     out = protodisk("run", cwd=tmp_path)
     assert out.returncode == 2 and "not available yet" in out.stderr
+
+
+def test_convert_both_ways(tmp_path):
+    assert (
+        protodisk("init", str(small_run_file(tmp_path)), "-o", "ic.h5", cwd=tmp_path).returncode
+        == 0
+    )
+    out = protodisk("convert", "ic.h5", "ic.tipsy", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    out = protodisk("convert", "ic.tipsy", "back.h5", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    original, back = Snapshot.load(tmp_path / "ic.h5"), Snapshot.load(tmp_path / "back.h5")
+    assert np.allclose(back.gas["pos"], original.gas["pos"], rtol=1e-6, atol=1e-6)
+    assert np.array_equal(back.planets["id"], original.planets["id"])
+    out = protodisk("convert", "nothing.tipsy", "x.h5", cwd=tmp_path)
+    assert out.returncode == 1 and "nothing.tipsy: no such file" in out.stderr

@@ -44,6 +44,31 @@ def _init(args: argparse.Namespace) -> None:
     )
 
 
+HDF5_SUFFIXES = (".h5", ".hdf5")
+
+
+def _load_any(path: Path):
+    """A Snapshot from an HDF5 snapshot or, for any other name, a tipsy file."""
+    from protodisk.io import read_tipsy
+    from protodisk.snapshot import Snapshot
+
+    return Snapshot.load(path) if path.suffix in HDF5_SUFFIXES else read_tipsy(path)
+
+
+def _convert(args: argparse.Namespace) -> None:
+    from protodisk.io import write_tipsy
+
+    snapshot = _load_any(args.source)
+    if args.target.suffix in HDF5_SUFFIXES:
+        snapshot.save(args.target)
+    else:
+        write_tipsy(snapshot, args.target, big_endian=not args.native)
+    print(
+        f"Wrote {args.target}: {snapshot.count('gas')} gas, {snapshot.count('star')} star, "
+        f"{snapshot.count('planets')} planet particles at t = {snapshot.time_years:.4g} yr."
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="protodisk", description="Giant planets in self-gravitating protoplanetary disks."
@@ -54,6 +79,13 @@ def _parser() -> argparse.ArgumentParser:
     init.add_argument("config", type=Path, help="run file (TOML)")
     init.add_argument("-o", "--output", type=Path, default=Path("ic.h5"), help="HDF5 snapshot")
     init.set_defaults(action=_init)
+    convert = commands.add_parser(
+        "convert", help="convert between HDF5 snapshots (.h5, .hdf5) and tipsy (any other name)"
+    )
+    convert.add_argument("source", type=Path)
+    convert.add_argument("target", type=Path)
+    convert.add_argument("--native", action="store_true", help="write native-endian tipsy")
+    convert.set_defaults(action=_convert)
     for name, what in NOT_YET.items():
         sub = commands.add_parser(name, help=f"not available yet: needs {what}")
         sub.add_argument("arguments", nargs="*")
