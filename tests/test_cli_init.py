@@ -79,5 +79,8 @@ def test_convert_both_ways(tmp_path):
     original, back = Snapshot.load(tmp_path / "ic.h5"), Snapshot.load(tmp_path / "back.h5")
     assert np.allclose(back.gas["pos"], original.gas["pos"], rtol=1e-6, atol=1e-6)
     assert np.array_equal(back.planets["id"], original.planets["id"])
+    out = protodisk("init", "ic.tipsy", "-o", "from_tipsy.h5", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert Snapshot.load(tmp_path / "from_tipsy.h5").count("gas") == 3000
     out = protodisk("convert", "nothing.tipsy", "x.h5", cwd=tmp_path)
     assert out.returncode == 1 and "nothing.tipsy: no such file" in out.stderr

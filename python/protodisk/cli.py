@@ -23,6 +23,11 @@ def _init(args: argparse.Namespace) -> None:
     from protodisk import ic
     from protodisk.config import RunFile
 
+    if args.config.suffix != ".toml":
+        # Initial conditions made elsewhere (Gasoline/ChaNGa tipsy, or HDF5) are taken as they are.
+        args.source, args.target, args.native = args.config, args.output, False
+        _convert(args)
+        return
     run = RunFile.load(args.config)
     choice = run.initial_conditions
     snapshot = ic.disk(
@@ -75,8 +80,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     commands = parser.add_subparsers(dest="command", required=True)
-    init = commands.add_parser("init", help="build the initial disk of a run file")
-    init.add_argument("config", type=Path, help="run file (TOML)")
+    init = commands.add_parser(
+        "init", help="build the initial disk of a run file, or take a tipsy/HDF5 one"
+    )
+    init.add_argument("config", type=Path, help="run file (.toml), or initial conditions (tipsy)")
     init.add_argument("-o", "--output", type=Path, default=Path("ic.h5"), help="HDF5 snapshot")
     init.set_defaults(action=_init)
     convert = commands.add_parser(
