@@ -12,8 +12,6 @@ NOT_YET = {
     "run": "the simulation (time integration, snapshots, checkpoints)",
     "resume": "the simulation (time integration, snapshots, checkpoints)",
     "analyze": "the planet and disk analysis",
-    "render": "the renderer",
-    "movie": "the renderer",
     "view": "the browser viewer",
     "sweep": "parameter suites on Dask",
 }
@@ -74,6 +72,68 @@ def _convert(args: argparse.Namespace) -> None:
     )
 
 
+VIEWS = ("face-on", "edge-on", "follow-planet")
+
+
+def _view_choice(args: argparse.Namespace):
+    from protodisk.render import View
+
+    if args.view == "face-on":
+        return lambda snap: View.face_on(args.width_au, args.pixels)
+    if args.view == "edge-on":
+        return lambda snap: View.edge_on(args.width_au, args.pixels)
+    return lambda snap: View.follow_planet(snap, args.planet, args.width_au, args.pixels)
+
+
+def _render(args: argparse.Namespace) -> None:
+    from protodisk.render import splatter
+
+    snapshot = _load_any(args.snapshot)
+    image = splatter(
+        snapshot,
+        _view_choice(args)(snapshot),
+        args.quantity,
+        scale=args.scale,
+        markers=args.markers,
+    )
+    image.save_png(
+        args.output,
+        palette=args.palette,
+        colorbar=args.colorbar,
+        scale_bar=args.scale_bar,
+        title=f"t = {snapshot.time_years:.4g} yr",
+    )
+    print(f"Wrote {args.output} ({args.pixels} pixels across {args.width_au} AU).")
+
+
+def _movie(args: argparse.Namespace) -> None:
+    from protodisk.render import movie, snapshot_files
+
+    frames = movie(
+        snapshot_files(args.run),
+        args.output,
+        _view_choice(args),
+        args.quantity,
+        args.palette,
+        fps=args.fps,
+        progress=not args.quiet,
+    )
+    print(f"Wrote {args.output}: {frames} frames.")
+
+
+def _add_view_options(parser: argparse.ArgumentParser, width: float, pixels: int) -> None:
+    parser.add_argument("--view", choices=VIEWS, default="face-on")
+    parser.add_argument("--planet", type=int, default=0, help="planet followed by follow-planet")
+    parser.add_argument("--width-au", type=float, default=width, help="width of the view, AU")
+    parser.add_argument("--pixels", type=int, default=pixels, help="image width in pixels")
+    parser.add_argument(
+        "--quantity",
+        default="surface_density",
+        help="surface_density or a gas array (density-weighted average)",
+    )
+    parser.add_argument("--palette", default="wrbb", help="wrbb or a matplotlib colour map")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="protodisk", description="Giant planets in self-gravitating protoplanetary disks."
@@ -93,6 +153,22 @@ def _parser() -> argparse.ArgumentParser:
     convert.add_argument("target", type=Path)
     convert.add_argument("--native", action="store_true", help="write native-endian tipsy")
     convert.set_defaults(action=_convert)
+    render = commands.add_parser("render", help="render a snapshot (HDF5 or tipsy) as PNG")
+    render.add_argument("snapshot", type=Path)
+    render.add_argument("-o", "--output", type=Path, default=Path("disk.png"))
+    _add_view_options(render, 60.0, 800)
+    render.add_argument("--scale", choices=("log", "linear"), default="log")
+    render.add_argument("--colorbar", action="store_true")
+    render.add_argument("--scale-bar", action="store_true")
+    render.add_argument("--markers", action="store_true", help="mark the star and the planets")
+    render.set_defaults(action=_render)
+    movie = commands.add_parser("movie", help="a movie of a run's snapshots (MP4, or GIF)")
+    movie.add_argument("run", type=Path, help="run directory, or a folder of snapshots")
+    movie.add_argument("-o", "--output", type=Path, default=Path("disk.mp4"))
+    _add_view_options(movie, 60.0, 512)
+    movie.add_argument("--fps", type=float, default=10.0)
+    movie.add_argument("--quiet", action="store_true", help="no progress bar")
+    movie.set_defaults(action=_movie)
     for name, what in NOT_YET.items():
         sub = commands.add_parser(name, help=f"not available yet: needs {what}")
         sub.add_argument("arguments", nargs="*")

@@ -13,6 +13,7 @@ pub mod multipole;
 pub mod neighbours;
 pub mod pair_sum;
 pub mod particles;
+pub mod render;
 pub mod sph;
 pub mod tree;
 

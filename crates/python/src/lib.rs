@@ -245,6 +245,49 @@ fn cooled_internal_energy<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// Deposits projected particles (pixel units) into a (height, width) image.
+#[pyfunction]
+#[pyo3(signature = (u, v, h, weight, width, height, mode, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn render_deposit<'py>(
+    py: Python<'py>,
+    u: PyReadonlyArray1<'py, f64>,
+    v: PyReadonlyArray1<'py, f64>,
+    h: PyReadonlyArray1<'py, f64>,
+    weight: PyReadonlyArray1<'py, f64>,
+    width: usize,
+    height: usize,
+    mode: &str,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let projected = engine::render::Projected {
+        u: as_values(&u, "u")?,
+        v: as_values(&v, "v")?,
+        h: as_values(&h, "h")?,
+        weight: as_values(&weight, "weight")?,
+    };
+    let image = match mode {
+        "splatter" => py.detach(|| {
+            with_threads(threads, || engine::render::splatter(&projected, width, height))
+        })?,
+        "pointlike" => engine::render::pointlike(&projected, width, height),
+        other => {
+            return Err(InvalidArgumentError::new_err(format!(
+                "mode: unknown deposition {other:?} (expected \"splatter\" or \"pointlike\")"
+            )))
+        }
+    }
+    .map_err(to_py_err)?;
+    Ok(image.into_pyarray(py).reshape([height, width])?)
+}
+
+/// The tabulated projected kernel π h² Σ/m at q = r/h (for tests and users).
+#[pyfunction]
+fn projected_kernel<'py>(py: Python<'py>, q: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    let table = engine::render::ProjectedKernel::get();
+    q.into_iter().map(|x| table.at(x)).collect::<Vec<f64>>().into_pyarray(py)
+}
+
 /// Number of threads the engine uses when no thread count is given.
 #[pyfunction]
 fn default_thread_count() -> usize {
@@ -261,6 +304,8 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sph_hydro, m)?)?;
     m.add_function(wrap_pyfunction!(sph_smoothing_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(cooled_internal_energy, m)?)?;
+    m.add_function(wrap_pyfunction!(render_deposit, m)?)?;
+    m.add_function(wrap_pyfunction!(projected_kernel, m)?)?;
     m.add("DEFAULT_NEIGHBOURS", engine::sph::DEFAULT_NEIGHBOURS)?;
     Ok(())
 }

@@ -1,0 +1,129 @@
+"""Splatter and pointlike renders of Snapshots (SPEC §9)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from protodisk import _engine, sph
+from protodisk.render.image import Image
+from protodisk.render.view import View
+from protodisk.snapshot import Snapshot
+
+Selection = np.ndarray | Sequence[int] | Mapping[str, tuple[float, float]] | None
+
+
+def splat(
+    u: np.ndarray,
+    v: np.ndarray,
+    h: np.ndarray,
+    weight: np.ndarray,
+    width: int,
+    height: int,
+    threads: int | None = None,
+) -> np.ndarray:
+    """Low level: deposits weights of particles at pixel coordinates (u right,
+    v down, h in pixels) into a (height, width) array; each particle's weight
+    is conserved on the (unbounded) grid."""
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (u, v, h, weight)]
+    return _engine.render_deposit(*arrays, int(width), int(height), "splatter", threads)
+
+
+def select(snapshot: Snapshot, selection: Selection) -> np.ndarray:
+    """A boolean mask over the gas: a mask itself, a list of ids, or attribute
+    ranges {"temperature": (50, 200), ...} (inclusive, all must hold)."""
+    n = snapshot.count("gas")
+    if selection is None:
+        return np.ones(n, dtype=bool)
+    if isinstance(selection, Mapping):
+        mask = np.ones(n, dtype=bool)
+        for name, (low, high) in selection.items():
+            if name not in snapshot.gas:
+                raise ValueError(f"selection: the gas has no array {name!r}")
+            mask &= (snapshot.gas[name] >= low) & (snapshot.gas[name] <= high)
+        return mask
+    array = np.asarray(selection)
+    if array.dtype == bool:
+        if array.shape != (n,):
+            raise ValueError(f"selection: a mask must have {n} entries, not {array.shape}")
+        return array
+    return np.isin(snapshot.gas["id"], array)
+
+
+def _smoothing_lengths(snapshot: Snapshot, threads: int | None) -> np.ndarray:
+    if "h" in snapshot.gas:
+        return snapshot.gas["h"]
+    return sph.smoothing_lengths(snapshot.gas["pos"], threads=threads)
+
+
+def _markers(snapshot: Snapshot) -> dict[str, np.ndarray]:
+    marks = {"star": snapshot.star["pos"][0]}
+    for k, position in enumerate(snapshot.planets["pos"]):
+        marks[f"planet {k}"] = position
+    return marks
+
+
+def splatter(
+    snapshot: Snapshot,
+    view: View,
+    quantity: str = "surface_density",
+    selection: Selection = None,
+    scale: str = "log",
+    limits: tuple[float, float] | None = None,
+    markers: bool = False,
+    threads: int | None = None,
+) -> Image:
+    """Renders the gas by splatting its projected kernels.
+
+    ``quantity`` "surface_density" gives the column density in Msun/AU²; the
+    name of any gas array gives its density-weighted average along the line
+    of sight. Smoothing lengths come from the snapshot (``h``) or are
+    computed from all the gas, so a selection keeps its particles' sizes.
+    """
+    gas = snapshot.gas
+    if quantity != "surface_density" and quantity not in gas:
+        raise ValueError(
+            f"quantity: {quantity!r} is neither surface_density nor a gas array ({sorted(gas)})"
+        )
+    h = _smoothing_lengths(snapshot, threads)
+    u, v, depth = view.project(gas["pos"])
+    keep = select(snapshot, selection) & view.inside_depth(depth)
+    args = (u[keep], v[keep], h[keep] / view.pixel_au)
+    size = (view.width_px, view.height_px)
+    mass = gas["mass"][keep]
+    column = splat(*args, mass, *size, threads=threads) / view.pixel_au**2
+    if quantity == "surface_density":
+        data, unit = column, "Msun/AU²"
+    else:
+        weighted = splat(*args, mass * gas[quantity][keep], *size, threads=threads)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            data = np.where(column > 0, weighted / (column * view.pixel_au**2), np.nan)
+        unit = "K" if quantity == "temperature" else "code units"
+    return Image(data, view, quantity, unit, scale, limits, _markers(snapshot) if markers else {})
+
+
+def pointlike(
+    snapshot: Snapshot,
+    view: View,
+    quantity: str = "temperature",
+    selection: Selection = None,
+    scale: str = "log",
+    limits: tuple[float, float] | None = None,
+    markers: bool = False,
+) -> Image:
+    """Each gas particle to the pixel containing its projection; the largest
+    value of ``quantity`` (a gas array) wins; empty pixels are NaN."""
+    gas = snapshot.gas
+    if quantity not in gas or gas[quantity].ndim != 1:
+        raise ValueError(f"quantity: {quantity!r} is not a scalar gas array ({sorted(gas)})")
+    u, v, depth = view.project(gas["pos"])
+    keep = select(snapshot, selection) & view.inside_depth(depth)
+    ones = np.ones(int(keep.sum()))
+    arrays = [
+        np.ascontiguousarray(a, dtype=np.float64)
+        for a in (u[keep], v[keep], ones, gas[quantity][keep])
+    ]
+    data = _engine.render_deposit(*arrays, view.width_px, view.height_px, "pointlike", None)
+    unit = "K" if quantity == "temperature" else "code units"
+    return Image(data, view, quantity, unit, scale, limits, _markers(snapshot) if markers else {})

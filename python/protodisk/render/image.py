@@ -1,0 +1,148 @@
+"""Rendered images: float data, 8-bit values, and PNG files with a palette."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from protodisk.render.palettes import palette as palette_by_name
+from protodisk.render.view import View
+
+SCALES = ("log", "linear")
+
+
+@dataclass
+class Image:
+    """A rendered quantity on a view's pixels.
+
+    Attributes:
+        data: (height, width) floats in ``unit`` (NaN where nothing was drawn).
+        view: the view it was rendered through.
+        quantity, unit: what the data are.
+        scale: "log" or "linear" mapping to 8-bit values.
+        limits: (low, high) of the mapping; automatic when None.
+        markers: named points (AU) to mark, e.g. the star and the planets.
+    """
+
+    data: np.ndarray
+    view: View
+    quantity: str
+    unit: str
+    scale: str = "log"
+    limits: tuple[float, float] | None = None
+    markers: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.scale not in SCALES:
+            raise ValueError(f"scale: unknown scale {self.scale!r} (expected log or linear)")
+        if self.limits is None:
+            self.limits = self.automatic_limits()
+        low, high = self.limits
+        if not high > low or (self.scale == "log" and not low > 0):
+            raise ValueError(f"limits: {self.limits} do not suit a {self.scale} scale")
+
+    def automatic_limits(self) -> tuple[float, float]:
+        """Linear: min to max; log: the max and the 1st percentile of positive
+        values, at most four decades below it."""
+        finite = self.data[np.isfinite(self.data)]
+        if self.scale == "log":
+            finite = finite[finite > 0]
+        if finite.size == 0:
+            return (1.0, 10.0) if self.scale == "log" else (0.0, 1.0)
+        high = float(finite.max())
+        if self.scale == "log":
+            low = max(float(np.percentile(finite, 1)), high * 1e-4)
+        else:
+            low = float(finite.min())
+        if not high > low:
+            low = high / 10 if self.scale == "log" else high - 1.0
+        return low, high
+
+    @property
+    def values(self) -> np.ndarray:
+        """The 8-bit image: 0 at or below the low limit (and where empty), 255 at the high."""
+        low, high = self.limits
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.scale == "log":
+                t = (np.log(self.data) - np.log(low)) / (np.log(high) - np.log(low))
+            else:
+                t = (self.data - low) / (high - low)
+        t = np.where(np.isfinite(t), t, 0.0)
+        return np.round(np.clip(t, 0.0, 1.0) * 255).astype(np.uint8)
+
+    def rgb(self, palette: str = "wrbb") -> np.ndarray:
+        """(height, width, 3) colours in [0, 1] of the 8-bit values through a palette."""
+        return palette_by_name(palette, 256)[self.values]
+
+    def save_png(
+        self,
+        path: str | Path,
+        palette: str = "wrbb",
+        colorbar: bool = False,
+        scale_bar: bool = False,
+        title: str | None = None,
+    ) -> None:
+        """Writes the image as PNG: pixel for pixel, or as a figure with a
+        colour bar, a scale bar in AU, markers and a title when asked."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import ListedColormap, LogNorm, Normalize
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not (colorbar or scale_bar or title or self.markers):
+            plt.imsave(path, self.rgb(palette))
+            return
+        view = self.view
+        extent = (-view.width_au / 2, view.width_au / 2, -view.height_au / 2, view.height_au / 2)
+        figure, axes = plt.subplots(figsize=(6.4, 6.4 * view.height_px / view.width_px + 0.6))
+        axes.imshow(self.rgb(palette), extent=extent, interpolation="nearest")
+        axes.set_xlabel("x [AU]")
+        axes.set_ylabel("y [AU]")
+        for name, point in self.markers.items():
+            u, v, _ = view.project(np.atleast_2d(point))
+            x, y = (
+                u[0] * view.pixel_au - view.width_au / 2,
+                view.height_au / 2 - v[0] * view.pixel_au,
+            )
+            axes.plot(
+                x,
+                y,
+                marker="*" if name == "star" else "o",
+                color="cyan",
+                markersize=8,
+                markerfacecolor="none",
+            )
+            axes.annotate(name, (x, y), textcoords="offset points", xytext=(6, 6), color="cyan")
+        if scale_bar:
+            length = _round_length(view.width_au / 5)
+            x0, y0 = extent[0] + 0.05 * view.width_au, extent[2] + 0.05 * view.height_au
+            axes.plot([x0, x0 + length], [y0, y0], color="white", linewidth=3)
+            axes.text(
+                x0 + length / 2,
+                y0 + 0.02 * view.height_au,
+                f"{length:g} AU",
+                color="white",
+                ha="center",
+                va="bottom",
+            )
+        if colorbar:
+            norm = (LogNorm if self.scale == "log" else Normalize)(*self.limits)
+            mappable = plt.cm.ScalarMappable(
+                norm=norm, cmap=ListedColormap(palette_by_name(palette))
+            )
+            figure.colorbar(mappable, ax=axes, label=f"{self.quantity} [{self.unit}]")
+        if title:
+            axes.set_title(title)
+        figure.savefig(path, dpi=150, bbox_inches="tight")
+        plt.close(figure)
+
+
+def _round_length(length: float) -> float:
+    """1, 2 or 5 times a power of ten, at most `length`."""
+    power = 10 ** np.floor(np.log10(length))
+    return float(max(m for m in (1, 2, 5) if m * power <= length) * power)
