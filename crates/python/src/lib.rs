@@ -278,7 +278,7 @@ fn render_deposit<'py>(
         }
     }
     .map_err(to_py_err)?;
-    Ok(image.into_pyarray(py).reshape([height, width])?)
+    image.into_pyarray(py).reshape([height, width])
 }
 
 /// The tabulated projected kernel π h² Σ/m at q = r/h (for tests and users).
