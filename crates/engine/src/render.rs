@@ -133,21 +133,6 @@ fn rows(v: f64, reach: f64, height: usize) -> std::ops::Range<usize> {
     }
 }
 
-/// Σ of a particle's kernel weights at all pixel centres within 2h, on the
-/// unbounded grid (0 if none): the normalisation of its deposit.
-fn weight_sum(table: &ProjectedKernel, u: f64, v: f64, h: f64) -> f64 {
-    let reach = 2.0 * h;
-    let span = |c: f64| (c - reach - 0.5).ceil() as i64..=(c + reach - 0.5).floor() as i64;
-    let mut total = 0.0;
-    for j in span(v) {
-        for i in span(u) {
-            let (du, dv) = (i as f64 + 0.5 - u, j as f64 + 0.5 - v);
-            total += table.at((du * du + dv * dv).sqrt() / h);
-        }
-    }
-    total
-}
-
 /// Splatter: the image (height × width, row-major, top row first) of
 /// Σ_particles weight × (normalised projected kernel) per pixel; each
 /// particle's `weight` is spread exactly over the grid (or lost where it
@@ -157,16 +142,12 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
     check(p, width, height)?;
     let table = ProjectedKernel::get();
     let n = p.u.len();
-    // A particle partly outside the image keeps only its inside share.
-    let sums: Vec<f64> =
-        (0..n).into_par_iter().map(|k| weight_sum(table, p.u[k], p.v[k], p.h[k])).collect();
     const BAND: usize = 16;
     let bands = height.div_ceil(BAND);
     // Which particles touch each band, in particle order.
     let mut members: Vec<Vec<u32>> = vec![Vec::new(); bands];
     for k in 0..n {
-        let reach = if sums[k] > 0.0 { 2.0 * p.h[k] } else { 0.5 };
-        let r = rows(p.v[k], reach, height);
+        let r = rows(p.v[k], (2.0 * p.h[k]).max(0.5), height);
         if r.is_empty() {
             continue;
         }
@@ -176,30 +157,42 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
     }
     let mut image = vec![0.0; width * height];
     image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, chunk)| {
-        let first_row = band * BAND;
-        let last_row = first_row + chunk.len() / width;
+        let first_row = (band * BAND) as i64;
+        let last_row = first_row + (chunk.len() / width) as i64;
+        let mut weights = Vec::new();
         for &k in &members[band] {
             let k = k as usize;
             let (u, v, h) = (p.u[k], p.v[k], p.h[k]);
-            if sums[k] <= 0.0 {
-                let (i, j) = (u.floor(), v.floor());
-                if i >= 0.0
-                    && (i as usize) < width
-                    && (j as usize) >= first_row
-                    && (j as usize) < last_row
-                    && j >= 0.0
-                {
-                    chunk[(j as usize - first_row) * width + i as usize] += p.weight[k];
+            // The particle's weights on the unbounded grid: the normalisation.
+            let reach = 2.0 * h;
+            let (i0, i1) = ((u - reach - 0.5).ceil() as i64, (u + reach - 0.5).floor() as i64);
+            let (j0, j1) = ((v - reach - 0.5).ceil() as i64, (v + reach - 0.5).floor() as i64);
+            weights.clear();
+            let mut total = 0.0;
+            for j in j0..=j1 {
+                let dv = j as f64 + 0.5 - v;
+                for i in i0..=i1 {
+                    let du = i as f64 + 0.5 - u;
+                    let w = table.at((du * du + dv * dv).sqrt() / h);
+                    weights.push(w);
+                    total += w;
+                }
+            }
+            if total <= 0.0 {
+                // No pixel centre within 2h: the whole weight to the pixel holding it.
+                let (i, j) = (u.floor() as i64, v.floor() as i64);
+                if (0..width as i64).contains(&i) && (first_row..last_row).contains(&j) {
+                    chunk[(j - first_row) as usize * width + i as usize] += p.weight[k];
                 }
                 continue;
             }
-            let scale = p.weight[k] / sums[k];
-            let r = rows(v, 2.0 * h, height);
-            for j in r.start.max(first_row)..r.end.min(last_row) {
-                for i in rows(u, 2.0 * h, width) {
-                    let (du, dv) = (i as f64 + 0.5 - u, j as f64 + 0.5 - v);
-                    chunk[(j - first_row) * width + i] +=
-                        scale * table.at((du * du + dv * dv).sqrt() / h);
+            let scale = p.weight[k] / total;
+            let columns = (i1 - i0 + 1).max(0) as usize;
+            for j in j0.max(first_row)..=j1.min(last_row - 1) {
+                let row = &mut chunk[(j - first_row) as usize * width..][..width];
+                let offset = (j - j0) as usize * columns;
+                for i in i0.max(0)..=i1.min(width as i64 - 1) {
+                    row[i as usize] += scale * weights[offset + (i - i0) as usize];
                 }
             }
         }

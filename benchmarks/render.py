@@ -1,0 +1,73 @@
+"""Splatter render time against pynbody's render_image, same particles, same run.
+
+Run by hand: ``.venv/bin/python benchmarks/render.py``. The standard disk of
+1e6 gas particles, column density face-on across 60 AU into 500² and 1000²
+pixels; smoothing lengths are computed once beforehand for both codes, both
+are warmed up, pynbody runs with its approximate mode off. Prints times,
+the ratio, and each image's total mass against the particles' (in the view).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from protodisk import ic, render, sph
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--particles", type=int, default=1_000_000)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=args.particles, seed=1)
+    snap.gas["h"] = sph.smoothing_lengths(snap.gas["pos"], threads=args.threads)
+    try:
+        import pynbody
+    except ImportError:
+        pynbody = None
+    if pynbody is not None:
+        warnings.simplefilter("ignore")
+        f = pynbody.new(gas=args.particles)
+        f["pos"] = pynbody.array.SimArray(snap.gas["pos"], "au")
+        f["mass"] = pynbody.array.SimArray(snap.gas["mass"], "Msol")
+        f["smooth"] = pynbody.array.SimArray(snap.gas["h"], "au")
+        f["rho"] = pynbody.array.SimArray(np.ones(args.particles), "Msol au^-3")
+        pynbody.sph.render_image(
+            f, quantity="rho", width=60.0, resolution=64, approximate_fast=False
+        )
+    render.splatter(snap, render.View.face_on(60.0, 64), threads=args.threads)
+    inside = np.all(np.abs(snap.gas["pos"][:, :2]) < 30.0, axis=1)
+    print(
+        f"{args.particles} particles, {args.threads} threads; mass in view "
+        f"{snap.gas['mass'][inside].sum():.6e} Msun"
+    )
+    for pixels in (500, 1000):
+        view = render.View.face_on(60.0, pixels)
+        start = time.perf_counter()
+        ours = render.splatter(snap, view, threads=args.threads)
+        ours_s = time.perf_counter() - start
+        line = (
+            f"{pixels}²: protodisk {ours_s:.3f} s (mass {ours.data.sum() * view.pixel_au**2:.6e})"
+        )
+        if pynbody is not None:
+            start = time.perf_counter()
+            theirs = pynbody.sph.render_image(
+                f,
+                quantity="rho",
+                width=60.0,
+                resolution=pixels,
+                approximate_fast=False,
+                out_units="Msol au^-2",
+            )
+            theirs_s = time.perf_counter() - start
+            mass = float(np.sum(theirs)) * view.pixel_au**2
+            line += f", pynbody {theirs_s:.3f} s (mass {mass:.6e}); ratio {theirs_s / ours_s:.2f}"
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
