@@ -42,7 +42,9 @@ pub fn projected_kernel_exact(q: f64) -> f64 {
 
 /// A natural cubic spline through equally spaced samples of the projected kernel.
 pub struct ProjectedKernel {
-    step: f64,
+    inv_step: f64,
+    /// step²/6, the weight of the second derivatives.
+    curvature: f64,
     values: Vec<f64>,
     second: Vec<f64>,
 }
@@ -66,7 +68,7 @@ impl ProjectedKernel {
         for i in (1..n - 1).rev() {
             second[i] = d_prime[i] - c_prime[i] * second[i + 1];
         }
-        ProjectedKernel { step, values, second }
+        ProjectedKernel { inv_step: 1.0 / step, curvature: step * step / 6.0, values, second }
     }
 
     /// The shared table.
@@ -81,14 +83,14 @@ impl ProjectedKernel {
         if q >= 2.0 {
             return 0.0;
         }
-        let x = q / self.step;
+        let x = q * self.inv_step;
         let i = (x as usize).min(TABLE_POINTS - 2);
         let t = x - i as f64;
         let (a, b) = (1.0 - t, t);
-        let h2 = self.step * self.step / 6.0;
         a * self.values[i]
             + b * self.values[i + 1]
-            + ((a * a * a - a) * self.second[i] + (b * b * b - b) * self.second[i + 1]) * h2
+            + ((a * a * a - a) * self.second[i] + (b * b * b - b) * self.second[i + 1])
+                * self.curvature
     }
 }
 
@@ -133,6 +135,22 @@ fn rows(v: f64, reach: f64, height: usize) -> std::ops::Range<usize> {
     }
 }
 
+/// Σ of a particle's kernel weights at all pixel centres within 2h, on the
+/// unbounded grid (0 if none): the normalisation of its deposit.
+fn weight_total(table: &ProjectedKernel, u: f64, v: f64, h: f64) -> f64 {
+    let (reach, inv_h) = (2.0 * h, 1.0 / h);
+    let span = |c: f64| (c - reach - 0.5).ceil() as i64..=(c + reach - 0.5).floor() as i64;
+    let mut total = 0.0;
+    for j in span(v) {
+        let dv = j as f64 + 0.5 - v;
+        for i in span(u) {
+            let du = i as f64 + 0.5 - u;
+            total += table.at((du * du + dv * dv).sqrt() * inv_h);
+        }
+    }
+    total
+}
+
 /// Splatter: the image (height × width, row-major, top row first) of
 /// Σ_particles weight × (normalised projected kernel) per pixel; each
 /// particle's `weight` is spread exactly over the grid (or lost where it
@@ -155,6 +173,18 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
             members[band].push(k as u32);
         }
     }
+    // Particles across a band boundary get their normalisation once, here;
+    // the others compute it in their band from the weights they deposit.
+    let spans_bands = |k: usize| {
+        let r = rows(p.v[k], 2.0 * p.h[k], height);
+        !r.is_empty() && r.start / BAND != (r.end - 1) / BAND
+    };
+    let shared_totals: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(
+            |k| if spans_bands(k) { weight_total(table, p.u[k], p.v[k], p.h[k]) } else { f64::NAN },
+        )
+        .collect();
     let mut image = vec![0.0; width * height];
     image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, chunk)| {
         let first_row = (band * BAND) as i64;
@@ -164,19 +194,26 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
             let k = k as usize;
             let (u, v, h) = (p.u[k], p.v[k], p.h[k]);
             // The particle's weights on the unbounded grid: the normalisation.
-            let reach = 2.0 * h;
+            let (reach, inv_h) = (2.0 * h, 1.0 / h);
             let (i0, i1) = ((u - reach - 0.5).ceil() as i64, (u + reach - 0.5).floor() as i64);
             let (j0, j1) = ((v - reach - 0.5).ceil() as i64, (v + reach - 0.5).floor() as i64);
             weights.clear();
+            let shared = shared_totals[k];
+            // Rows to evaluate: all of them when the normalisation is made here.
+            let (e0, e1) =
+                if shared.is_nan() { (j0, j1) } else { (j0.max(first_row), j1.min(last_row - 1)) };
             let mut total = 0.0;
-            for j in j0..=j1 {
+            for j in e0..=e1 {
                 let dv = j as f64 + 0.5 - v;
                 for i in i0..=i1 {
                     let du = i as f64 + 0.5 - u;
-                    let w = table.at((du * du + dv * dv).sqrt() / h);
+                    let w = table.at((du * du + dv * dv).sqrt() * inv_h);
                     weights.push(w);
                     total += w;
                 }
+            }
+            if !shared.is_nan() {
+                total = shared;
             }
             if total <= 0.0 {
                 // No pixel centre within 2h: the whole weight to the pixel holding it.
@@ -190,7 +227,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
             let columns = (i1 - i0 + 1).max(0) as usize;
             for j in j0.max(first_row)..=j1.min(last_row - 1) {
                 let row = &mut chunk[(j - first_row) as usize * width..][..width];
-                let offset = (j - j0) as usize * columns;
+                let offset = (j - e0) as usize * columns;
                 for i in i0.max(0)..=i1.min(width as i64 - 1) {
                     row[i as usize] += scale * weights[offset + (i - i0) as usize];
                 }
