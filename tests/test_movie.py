@@ -60,6 +60,7 @@ def test_render_and_movie_commands(run_dir, tmp_path):
         "--colorbar",
         "--scale-bar",
         "--markers",
+        "--minus-keplerian",
         cwd=tmp_path,
     )
     assert out.returncode == 0, out.stderr

@@ -207,3 +207,22 @@ def test_selections_by_mask_ids_and_ranges():
 def test_bad_views_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         render.View(**kwargs)
+
+
+def test_velocity_arrows_show_rotation_and_its_residual(tmp_path):
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=20_000, seed=3)
+    view = render.View.face_on(50.0, 100)
+    arrows = render.velocity_arrows(snap, view, cells=10)
+    x, y, vx, vy = arrows.T
+    radius = np.hypot(x, y)
+    ring = (radius > 5) & (radius < 20)
+    # Counter-clockwise rotation: v ∥ (−y, x), near Keplerian speed.
+    along = (-y * vx + x * vy) / radius
+    assert np.all(along[ring] > 0)
+    assert np.median(along[ring] / radius[ring] ** -0.5) == pytest.approx(1.0, abs=0.05)
+    residual = render.velocity_arrows(snap, view, cells=10, minus_keplerian=True)
+    assert np.median(np.hypot(residual[:, 2], residual[:, 3])[ring]) < 0.05 * np.median(along[ring])
+    image = render.splatter(snap, view)
+    image.arrows = arrows
+    image.save_png(tmp_path / "arrows.png")
+    assert (tmp_path / "arrows.png").stat().st_size > 0

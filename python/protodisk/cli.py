@@ -161,6 +161,12 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--colorbar", action="store_true")
     render.add_argument("--scale-bar", action="store_true")
     render.add_argument("--markers", action="store_true", help="mark the star and the planets")
+    render.add_argument("--arrows", action="store_true", help="draw gas velocity arrows")
+    render.add_argument(
+        "--minus-keplerian",
+        action="store_true",
+        help="arrows of the velocity minus the Keplerian one about the star",
+    )
     render.set_defaults(action=_render)
     movie = commands.add_parser("movie", help="a movie of a run's snapshots (MP4, or GIF)")
     movie.add_argument("run", type=Path, help="run directory, or a folder of snapshots")

@@ -1,7 +1,7 @@
 """Pictures of the gas (SPEC §9): views, splatter and pointlike renders,
 8-bit images and palettes applied afterwards."""
 
-from protodisk.render.deposit import pointlike, select, splat, splatter
+from protodisk.render.deposit import pointlike, select, splat, splatter, velocity_arrows
 from protodisk.render.image import Image
 from protodisk.render.movie import movie, snapshot_files
 from protodisk.render.palettes import palette, wrbb
@@ -17,5 +17,6 @@ __all__ = [
     "snapshot_files",
     "splat",
     "splatter",
+    "velocity_arrows",
     "wrbb",
 ]

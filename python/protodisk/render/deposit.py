@@ -103,6 +103,52 @@ def splatter(
     return Image(data, view, quantity, unit, scale, limits, _markers(snapshot) if markers else {})
 
 
+def velocity_arrows(
+    snapshot: Snapshot,
+    view: View,
+    cells: int = 24,
+    minus_keplerian: bool = False,
+    selection: Selection = None,
+) -> np.ndarray:
+    """Mass-weighted mean gas velocity, projected on the image, on a coarse grid.
+
+    Returns rows (x_au, y_au, v_right, v_up) in view coordinates (AU from the
+    view's centre; AU per code time), one per non-empty cell of a
+    ``cells``-wide grid. With ``minus_keplerian`` the circular Keplerian
+    velocity about the star is taken off first (with the star's own motion),
+    which shows how an envelope rotates about its planet.
+    """
+    gas = snapshot.gas
+    velocity = gas["vel"] - snapshot.star["vel"][0]
+    if minus_keplerian:
+        offset = gas["pos"] - snapshot.star["pos"][0]
+        radius = np.hypot(offset[:, 0], offset[:, 1])
+        speed = np.sqrt(snapshot.star["mass"][0] / radius)
+        velocity = velocity - speed[:, None] * np.column_stack(
+            [-offset[:, 1] / radius, offset[:, 0] / radius, np.zeros(len(radius))]
+        )
+    u, v, depth = view.project(gas["pos"])
+    keep = select(snapshot, selection) & view.inside_depth(depth)
+    x = u[keep] * view.pixel_au - view.width_au / 2
+    y = view.height_au / 2 - v[keep] * view.pixel_au
+    projected = velocity[keep] @ view.rotation[:2].T
+    mass = gas["mass"][keep]
+    rows = max(1, round(cells * view.height_au / view.width_au))
+    bins = (
+        np.linspace(-view.width_au / 2, view.width_au / 2, cells + 1),
+        np.linspace(-view.height_au / 2, view.height_au / 2, rows + 1),
+    )
+    weight, *_ = np.histogram2d(x, y, bins, weights=mass)
+    vx, *_ = np.histogram2d(x, y, bins, weights=mass * projected[:, 0])
+    vy, *_ = np.histogram2d(x, y, bins, weights=mass * projected[:, 1])
+    centres = [0.5 * (b[1:] + b[:-1]) for b in bins]
+    cx, cy = np.meshgrid(*centres, indexing="ij")
+    filled = weight > 0
+    return np.column_stack(
+        [cx[filled], cy[filled], vx[filled] / weight[filled], vy[filled] / weight[filled]]
+    )
+
+
 def pointlike(
     snapshot: Snapshot,
     view: View,

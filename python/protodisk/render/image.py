@@ -24,6 +24,8 @@ class Image:
         scale: "log" or "linear" mapping to 8-bit values.
         limits: (low, high) of the mapping; automatic when None.
         markers: named points (AU) to mark, e.g. the star and the planets.
+        arrows: rows (x_au, y_au, v_right, v_up) to draw as velocity arrows
+            (see ``render.velocity_arrows``).
     """
 
     data: np.ndarray
@@ -33,6 +35,7 @@ class Image:
     scale: str = "log"
     limits: tuple[float, float] | None = None
     markers: dict[str, np.ndarray] = field(default_factory=dict)
+    arrows: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.scale not in SCALES:
@@ -94,7 +97,7 @@ class Image:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        if not (colorbar or scale_bar or title or self.markers):
+        if not (colorbar or scale_bar or title or self.markers or self.arrows is not None):
             plt.imsave(path, self.rgb(palette))
             return
         view = self.view
@@ -118,6 +121,9 @@ class Image:
                 markerfacecolor="none",
             )
             axes.annotate(name, (x, y), textcoords="offset points", xytext=(6, 6), color="cyan")
+        if self.arrows is not None and len(self.arrows):
+            x, y, vx, vy = self.arrows.T
+            axes.quiver(x, y, vx, vy, color="white", angles="xy", pivot="middle", width=0.003)
         if scale_bar:
             length = _round_length(view.width_au / 5)
             x0, y0 = extent[0] + 0.05 * view.width_au, extent[2] + 0.05 * view.height_au
