@@ -160,7 +160,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
     check(p, width, height)?;
     let table = ProjectedKernel::get();
     let n = p.u.len();
-    const BAND: usize = 16;
+    const BAND: usize = 64;
     let bands = height.div_ceil(BAND);
     // Which particles touch each band, in particle order.
     let mut members: Vec<Vec<u32>> = vec![Vec::new(); bands];
