@@ -51,6 +51,14 @@ def select(snapshot: Snapshot, selection: Selection) -> np.ndarray:
     return np.isin(snapshot.gas["id"], array)
 
 
+def _in_view(
+    snapshot: Snapshot, view: View, selection: Selection
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel coordinates of all the gas and the mask of the selected gas inside the view's depth."""
+    u, v, depth = view.project(snapshot.gas["pos"])
+    return u, v, select(snapshot, selection) & view.inside_depth(depth)
+
+
 def _smoothing_lengths(snapshot: Snapshot, threads: int | None) -> np.ndarray:
     if "h" in snapshot.gas:
         return snapshot.gas["h"]
@@ -87,8 +95,7 @@ def splatter(
             f"quantity: {quantity!r} is neither surface_density nor a gas array ({sorted(gas)})"
         )
     h = _smoothing_lengths(snapshot, threads)
-    u, v, depth = view.project(gas["pos"])
-    keep = select(snapshot, selection) & view.inside_depth(depth)
+    u, v, keep = _in_view(snapshot, view, selection)
     args = (u[keep], v[keep], h[keep] / view.pixel_au)
     size = (view.width_px, view.height_px)
     mass = gas["mass"][keep]
@@ -127,8 +134,7 @@ def velocity_arrows(
         velocity = velocity - speed[:, None] * np.column_stack(
             [-offset[:, 1] / radius, offset[:, 0] / radius, np.zeros(len(radius))]
         )
-    u, v, depth = view.project(gas["pos"])
-    keep = select(snapshot, selection) & view.inside_depth(depth)
+    u, v, keep = _in_view(snapshot, view, selection)
     x = u[keep] * view.pixel_au - view.width_au / 2
     y = view.height_au / 2 - v[keep] * view.pixel_au
     projected = velocity[keep] @ view.rotation[:2].T
@@ -163,8 +169,7 @@ def pointlike(
     gas = snapshot.gas
     if quantity not in gas or gas[quantity].ndim != 1:
         raise ValueError(f"quantity: {quantity!r} is not a scalar gas array ({sorted(gas)})")
-    u, v, depth = view.project(gas["pos"])
-    keep = select(snapshot, selection) & view.inside_depth(depth)
+    u, v, keep = _in_view(snapshot, view, selection)
     ones = np.ones(int(keep.sum()))
     arrays = [
         np.ascontiguousarray(a, dtype=np.float64)
