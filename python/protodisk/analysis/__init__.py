@@ -1,0 +1,40 @@
+"""Planet and disk analysis (SPEC §8)."""
+
+from protodisk.analysis.history import planet_history
+from protodisk.analysis.orbit import Orbit, orbital_elements, planet_orbit
+from protodisk.analysis.planet import Envelope, captured_envelope
+from protodisk.analysis.profiles import (
+    fourier_modes,
+    largest_relative_deviation,
+    lindblad_radii,
+    power_at_lindblad_resonances,
+    surface_density,
+    surface_density_map,
+    toomre_q_profile,
+)
+from protodisk.analysis.rates import Rate, Rates, fit_rate, fit_rates
+from protodisk.analysis.spin import Spin, spin
+from protodisk.analysis.theory import tanaka_migration_rate
+
+__all__ = [
+    "Envelope",
+    "Orbit",
+    "Rate",
+    "Rates",
+    "Spin",
+    "captured_envelope",
+    "fit_rate",
+    "fit_rates",
+    "fourier_modes",
+    "largest_relative_deviation",
+    "lindblad_radii",
+    "orbital_elements",
+    "planet_history",
+    "planet_orbit",
+    "power_at_lindblad_resonances",
+    "spin",
+    "surface_density",
+    "surface_density_map",
+    "tanaka_migration_rate",
+    "toomre_q_profile",
+]

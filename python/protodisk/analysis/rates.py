@@ -1,0 +1,94 @@
+"""Migration and accretion rates by least squares with bootstrap errors (SPEC §8.3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Bootstrap resamplings for the rate errors.
+BOOTSTRAP_SAMPLES = 2000
+
+
+@dataclass(frozen=True)
+class Rate:
+    """A fitted slope and its bootstrap standard error, with the window used."""
+
+    value: float
+    error: float
+    window: tuple[float, float]
+
+
+def linear_window(time: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """The longest trailing window over which ``values`` are a straight line.
+
+    The noise σ is estimated from second differences (var(Δ²y) = 6σ² for
+    white noise on a line); the earliest start (in steps of 5% of the run)
+    whose straight-line residuals have an rms within 1.5σ is chosen, so an
+    initial transient is left out.
+    """
+    if len(time) < 5:
+        return float(time[0]), float(time[-1])
+    sigma = np.std(np.diff(values, 2)) / np.sqrt(6.0)
+    for fraction in np.arange(0.0, 0.55, 0.05):
+        start = int(fraction * len(time))
+        t, y = time[start:], values[start:]
+        residual = y - np.polyval(np.polyfit(t, y, 1), t)
+        if np.sqrt(np.mean(residual**2)) <= 1.5 * sigma + 1e-300:
+            return float(t[0]), float(t[-1])
+    return float(time[len(time) // 2]), float(time[-1])
+
+
+def fit_rate(
+    time: ArrayLike,
+    values: ArrayLike,
+    window: tuple[float, float] | None = None,
+    seed: int = 0,
+) -> Rate:
+    """Slope of ``values`` against ``time`` over a window (automatic when None),
+    with the standard deviation of bootstrap-resampled slopes as its error."""
+    t, y = np.asarray(time, dtype=float), np.asarray(values, dtype=float)
+    if t.shape != y.shape or t.ndim != 1 or len(t) < 3:
+        raise ValueError(
+            f"time, values: need equal 1D arrays of >= 3 points, got {t.shape}, {y.shape}"
+        )
+    if window is None:
+        window = linear_window(t, y)
+    low, high = window
+    inside = (t >= low) & (t <= high)
+    if inside.sum() < 3:
+        raise ValueError(
+            f"window: ({low}, {high}) holds {inside.sum()} of the points from {t[0]} to {t[-1]} "
+            "(expected at least 3)"
+        )
+    t, y = t[inside], y[inside]
+    slope = float(np.polyfit(t, y, 1)[0])
+    rng = np.random.Generator(np.random.MT19937(seed))
+    picks = rng.integers(0, len(t), size=(BOOTSTRAP_SAMPLES, len(t)))
+    tb, yb = t[picks], y[picks]
+    tm, ym = tb.mean(axis=1, keepdims=True), yb.mean(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slopes = ((tb - tm) * (yb - ym)).sum(axis=1) / ((tb - tm) ** 2).sum(axis=1)
+    return Rate(slope, float(np.nanstd(slopes)), (float(low), float(high)))
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Migration rate (AU/yr) and accretion rate (Msun/yr)."""
+
+    migration_au_per_yr: Rate
+    accretion_msun_per_yr: Rate
+
+
+def fit_rates(history: object, window_years: tuple[float, float] | None = None) -> Rates:
+    """da/dt and dM_p/dt from a planet history (columns time_years, a_au, mass_mjup)."""
+    from protodisk import units
+
+    time = np.asarray(history["time_years"], dtype=float)
+    return Rates(
+        fit_rate(time, np.asarray(history["a_au"], dtype=float), window_years),
+        fit_rate(
+            time, units.mjup_to_msun(np.asarray(history["mass_mjup"], dtype=float)), window_years
+        ),
+    )

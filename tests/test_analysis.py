@@ -1,0 +1,205 @@
+"""Analysis (SPEC §8) on data constructed with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from protodisk import analysis, ic, units
+from protodisk.snapshot import Snapshot
+
+
+def kepler_state(a, e, inclination_deg, true_anomaly, mu):
+    p = a * (1 - e**2)
+    r = p / (1 + e * np.cos(true_anomaly))
+    pos = np.array([r * np.cos(true_anomaly), r * np.sin(true_anomaly), 0.0])
+    vel = np.sqrt(mu / p) * np.array([-np.sin(true_anomaly), e + np.cos(true_anomaly), 0.0])
+    i = np.radians(inclination_deg)
+    tilt = np.array([[1, 0, 0], [0, np.cos(i), -np.sin(i)], [0, np.sin(i), np.cos(i)]])
+    return tilt @ pos, tilt @ vel
+
+
+@pytest.mark.parametrize("e", [0.0, 0.1, 0.5, 0.9])
+@pytest.mark.parametrize("inclination", [0.0, 10.0, 60.0, 150.0])
+def test_orbital_elements_of_exact_kepler_states(e, inclination):
+    mu = 1.001
+    for nu in (0.3, 2.0, 4.5):
+        pos, vel = kepler_state(5.2, e, inclination, nu, mu)
+        orbit = analysis.orbital_elements(pos, vel, mu)
+        assert orbit.a_au == pytest.approx(5.2, abs=1e-10)
+        assert orbit.eccentricity == pytest.approx(e, abs=1e-10)
+        assert orbit.inclination_deg == pytest.approx(inclination, abs=1e-8)
+
+
+def envelope_snapshot(seed=1, shuffle=False):
+    """A planet at 5.2 AU with 200 dense particles inside 0.1 AU (the envelope), 100
+    dense decoys 0.5–0.6 AU away (outside r_H ≈ 0.36 AU) and 100 thin ones at 0.2 AU."""
+    rng = np.random.default_rng(seed)
+    planet = np.array([5.2, 0.0, 0.0])
+    hill_density = 9 / (4 * math.pi * 5.2**3)
+
+    def shell(n, r_lo, r_hi):
+        direction = rng.normal(size=(n, 3))
+        direction /= np.linalg.norm(direction, axis=1)[:, None]
+        return planet + direction * rng.uniform(r_lo, r_hi, (n, 1))
+
+    pos = np.vstack([shell(200, 0.0, 0.1), shell(100, 0.5, 0.6), shell(100, 0.2, 0.21)])
+    rho = np.concatenate([np.full(200, 10.0), np.full(100, 10.0), np.full(100, 0.1)]) * hill_density
+    ids = np.arange(400)
+    order = rng.permutation(400) if shuffle else np.arange(400)
+    gas = {
+        "id": ids[order],
+        "mass": np.full(400, 1e-7),
+        "pos": pos[order],
+        "vel": np.tile([0.0, 5.2**-0.5, 0.0], (400, 1)),  # moving with the planet
+        "softening": np.full(400, 0.01),
+        "temperature": np.full(400, 50.0),
+        "rho": rho[order],
+    }
+    star = {
+        "id": np.array([400]),
+        "mass": np.array([1.0]),
+        "pos": np.zeros((1, 3)),
+        "vel": np.zeros((1, 3)),
+        "softening": np.array([0.4]),
+    }
+    planets = {
+        "id": np.array([401]),
+        "mass": np.array([units.MJUP_MSUN]),
+        "pos": planet[None],
+        "vel": np.array([[0.0, 5.2**-0.5, 0.0]]),
+        "softening": np.array([0.07]),
+    }
+    return Snapshot(gas=gas, star=star, planets=planets)
+
+
+def test_hill_iteration_captures_exactly_the_envelope():
+    result = analysis.captured_envelope(envelope_snapshot())
+    assert np.array_equal(result.member_ids, np.arange(200))
+    assert result.mass_msun == pytest.approx(units.MJUP_MSUN + 200e-7, rel=1e-12)
+    assert result.iterations <= 4
+    shuffled = analysis.captured_envelope(envelope_snapshot(shuffle=True))
+    assert np.array_equal(shuffled.member_ids, result.member_ids)
+    assert shuffled.mass_msun == result.mass_msun
+    assert np.array_equal(shuffled.centre_au, result.centre_au)
+
+
+def test_rates_recover_a_slope_and_its_error():
+    rng = np.random.default_rng(7)
+    t = np.linspace(0, 100, 200)
+    sigma = 0.002
+    analytic_error = sigma / np.sqrt(np.sum((t - t.mean()) ** 2))
+    slopes, errors = [], []
+    for _ in range(20):
+        a = 5.2 - 0.01 * t + rng.normal(0, sigma, t.size)
+        rate = analysis.fit_rate(t, a, window=(0, 100))
+        slopes.append(rate.value)
+        errors.append(rate.error)
+        assert abs(rate.value + 0.01) < 4 * rate.error
+    assert np.mean(errors) == pytest.approx(analytic_error, rel=0.3)
+    assert np.std(slopes) == pytest.approx(analytic_error, rel=0.4)
+
+
+def test_automatic_window_leaves_out_the_transient():
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 100, 400)
+    a = 5.2 - 0.01 * t + 0.2 * np.exp(-t / 3) + rng.normal(0, 1e-3, t.size)
+    rate = analysis.fit_rate(t, a)
+    assert rate.window[0] > 10
+    assert rate.value == pytest.approx(-0.01, rel=0.02)
+    with pytest.raises(ValueError, match="window"):
+        analysis.fit_rate(t, a, window=(200, 300))
+
+
+@pytest.fixture(scope="module")
+def spiral_disk():
+    """The IC disk with azimuths redrawn from 1 + 0.3 cos(2φ − 2 ln R): an m = 2 spiral."""
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=200_000, seed=4)
+    pos = snap.gas["pos"]
+    radius = np.hypot(pos[:, 0], pos[:, 1])
+    rng = np.random.default_rng(2)
+    phi = np.empty(len(radius))
+    todo = np.arange(len(radius))
+    while len(todo):
+        trial = rng.uniform(-np.pi, np.pi, len(todo))
+        accept = rng.uniform(0, 1.3, len(todo)) < 1 + 0.3 * np.cos(
+            2 * trial - 2 * np.log(radius[todo])
+        )
+        phi[todo[accept]] = trial[accept]
+        todo = todo[~accept]
+    snap.gas["pos"] = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), pos[:, 2]])
+    return snap
+
+
+def test_surface_density_slope_and_the_spiral_mode(spiral_disk):
+    edges = np.geomspace(2.0, 20.0, 11)
+    centres, sigma = analysis.surface_density(spiral_disk, edges)
+    slope = np.polyfit(np.log(centres), np.log(sigma), 1)[0]
+    assert slope == pytest.approx(-1.5, abs=0.05)
+    modes = analysis.fourier_modes(spiral_disk, edges)
+    assert np.all(np.argmax(modes, axis=1) == 1)  # m = 2 dominates every ring
+    assert np.mean(modes[:, 1]) == pytest.approx(0.3, abs=0.03)
+    power = analysis.power_at_lindblad_resonances(modes, centres, planet_a_au=8.0)
+    assert power[1].inner == pytest.approx(0.3, abs=0.05)
+    deviation = analysis.largest_relative_deviation(
+        analysis.surface_density_map(spiral_disk, edges, 32)
+    )
+    assert np.all(deviation > 0.2)
+
+
+def test_spin_of_a_uniformly_rotating_sphere():
+    rng = np.random.default_rng(5)
+    n, radius, omega = 50_000, 0.1, 2.0
+    points = rng.uniform(-1, 1, (3 * n, 3))
+    points = points[np.linalg.norm(points, axis=1) < 1][:n] * radius
+    velocity = omega * np.column_stack([-points[:, 1], points[:, 0], np.zeros(n)])
+    mass = np.full(n, 1e-3 / n)
+    result = analysis.spin(points + [5, 0, 0], velocity + [0, 0.4, 0], mass)
+    expected = 0.4 * 1e-3 * radius**2 * omega
+    assert result.angular_momentum[2] == pytest.approx(expected, rel=0.01)
+    assert result.period == pytest.approx(2 * np.pi / omega, rel=0.01)
+    assert result.shrunken_period < result.period
+
+
+def test_toomre_q_of_the_ic_disk_matches_the_model():
+    snap = ic.disk(ic.Star(), ic.Disk(mass_msun=0.05), [], n_particles=100_000, seed=3)
+    edges = np.linspace(3.0, 20.0, 9)
+    centres, q = analysis.toomre_q_profile(snap, edges)
+    model = ic.toomre_q(centres, ic.Star(), ic.Disk(mass_msun=0.05))
+    assert np.allclose(q, model, rtol=0.1)
+
+
+def test_planet_history_of_a_run_and_its_cache(tmp_path):
+    snap = envelope_snapshot()
+    (tmp_path / "snapshots").mkdir()
+    for k in range(3):
+        snap.time = units.years_to_code(2.5 * k)
+        snap.save(tmp_path / "snapshots" / f"snapshot_{k:04d}.h5")
+    history = analysis.planet_history(tmp_path)
+    assert list(history["time_years"]) == pytest.approx([0.0, 2.5, 5.0])
+    assert np.all(history["n_members"] == 200)
+    # Circular speed for μ = 1, fitted with μ = 1 + M_p: a = 5.2/(1 + M_p) to first order.
+    assert np.allclose(
+        history["a_au"], 5.2 / (1 + history["mass_mjup"] * units.MJUP_MSUN), rtol=1e-4
+    )
+    assert (tmp_path / "analysis" / "history_planet0.csv").is_file()
+    again = analysis.planet_history(tmp_path)
+    assert np.allclose(again["mass_mjup"], history["mass_mjup"])
+    rates = analysis.fit_rates(history)
+    assert abs(rates.migration_au_per_yr.value) < 1e-9
+
+
+def test_bad_input_is_refused(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no snapshot files"):
+        analysis.planet_history(tmp_path)
+    no_planet = ic.disk(ic.Star(), ic.Disk(), [], n_particles=1000)
+    with pytest.raises(ValueError, match="planet"):
+        analysis.captured_envelope(no_planet)
+    with pytest.raises(ValueError, match="planet"):
+        analysis.planet_orbit(no_planet)
+
+
+def test_linear_theory_rate():
+    assert analysis.tanaka_migration_rate(0.01, units.MJUP_MSUN) == pytest.approx(
+        -217.5 * 0.01 * 9.547919e-4
+    )
