@@ -203,3 +203,101 @@ def test_linear_theory_rate():
     assert analysis.tanaka_migration_rate(0.01, units.MJUP_MSUN) == pytest.approx(
         -217.5 * 0.01 * 9.547919e-4
     )
+
+
+def disk_with_blobs(centres, seed=6, n_blob=300):
+    """The smooth IC disk plus dense blobs of n_blob particles (radius 0.03 AU)."""
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=20_000, seed=seed)
+    rng = np.random.default_rng(seed)
+    gas = snap.gas
+    m = gas["mass"][0]
+    blobs = []
+    for centre in centres:
+        direction = rng.normal(size=(n_blob, 3))
+        direction /= np.linalg.norm(direction, axis=1)[:, None]
+        blobs.append(np.asarray(centre) + direction * 0.03 * rng.random((n_blob, 1)) ** (1 / 3))
+    extra = np.vstack(blobs)
+    n_extra = len(extra)
+    speed = np.linalg.norm(extra[:, :2], axis=1) ** -0.5
+    radius = np.linalg.norm(extra[:, :2], axis=1)
+    vel = np.column_stack(
+        [-extra[:, 1] / radius * speed, extra[:, 0] / radius * speed, np.zeros(n_extra)]
+    )
+    snap.gas = {
+        "id": np.concatenate([gas["id"], 100_000 + np.arange(n_extra)]),
+        "mass": np.concatenate([gas["mass"], np.full(n_extra, m)]),
+        "pos": np.vstack([gas["pos"], extra]),
+        "vel": np.vstack([gas["vel"], vel]),
+        "softening": np.concatenate([gas["softening"], np.full(n_extra, gas["softening"][0])]),
+        "temperature": np.concatenate([gas["temperature"], np.full(n_extra, 30.0)]),
+    }
+    return snap, m
+
+
+def test_clumps_found_with_their_masses_and_none_in_a_smooth_disk():
+    snap, m = disk_with_blobs([(10.0, 0.0, 0.0), (-15.0, 0.0, 0.0)])
+    clumps = analysis.find_clumps(snap, density_threshold=0.01)
+    assert len(clumps) == 2
+    for clump in clumps:
+        assert clump.envelope.mass_msun == pytest.approx(300 * m, rel=0.01)
+    assert sorted(round(c.a_au) for c in clumps) == [10, 15]
+    smooth = ic.disk(ic.Star(), ic.Disk(), [], n_particles=20_000, seed=6)
+    assert analysis.find_clumps(smooth, density_threshold=0.01) == []
+
+
+def test_clump_tracks_record_a_merger():
+    first, _ = disk_with_blobs([(10.0, 0.0, 0.0), (10.0, 0.5, 0.0)])
+    second, _ = disk_with_blobs([(10.0, 0.25, 0.0)], n_blob=600)
+    # The merged blob holds both earlier blobs' particles (same ids).
+    second.gas["id"][-600:] = first.gas["id"][-600:]
+    history = [(0.0, analysis.find_clumps(first, 0.01)), (2.5, analysis.find_clumps(second, 0.01))]
+    assert [len(c) for _, c in history] == [2, 1]
+    tracks, mergers = analysis.track_clumps(history)
+    assert len(tracks) == 2 and len(mergers) == 1
+    assert mergers[0].time_years == 2.5 and set(mergers[0].tracks) == {0, 1}
+    survivor = tracks[mergers[0].into]
+    assert survivor.times_years == [0.0, 2.5] and survivor.formed_years == 0.0
+
+
+def test_gap_opening_depth_and_classification():
+    t = np.linspace(0, 300, 121)
+    a = np.where(t < 100, 5.2 - 0.002 * t, 5.0)
+    gap = analysis.gap_opening(
+        {"time_years": t, "a_au": a}, window_years=30, threshold_au_per_yr=2e-4
+    )
+    assert gap.opened and 100 <= gap.time_years <= 140
+    migrating = analysis.gap_opening({"time_years": t, "a_au": 5.2 - 0.002 * t})
+    assert not migrating.opened
+    centres = np.linspace(2, 10, 200)
+    sigma = centres**-1.5 * np.where(np.abs(centres - 5.2) < 0.3, 0.1, 1.0)
+    assert analysis.gap_depth(centres, sigma, 5.2, 0.15) == pytest.approx(0.9, abs=0.01)
+    assert analysis.gap_depth(centres, centres**-1.5, 5.2, 0.15) == pytest.approx(0.0, abs=1e-3)
+    assert analysis.classify(gap, 0, 0) == analysis.GAP
+    assert analysis.classify(migrating, 0, 0) == analysis.TYPE_I
+    assert analysis.classify(migrating, 2, 0) == analysis.TRIGGERED
+    assert analysis.classify(gap, 2, 3) == analysis.UNSTABLE
+
+
+def test_jacobi_constant_at_l4_and_members_to_be():
+    snap = envelope_snapshot()
+    mu = units.MJUP_MSUN / (1 + units.MJUP_MSUN)
+    # Put gas at rest in the rotating frame at L4 (60° ahead of the planet).
+    angle = np.pi / 3
+    a = 5.2
+    omega = np.sqrt((1 + units.MJUP_MSUN) / a**3)
+    bary = np.array([a * mu, 0, 0])
+    l4 = a * np.array([np.cos(angle), np.sin(angle), 0])  # equilateral with star and planet
+    snap.star["pos"][0] = [0, 0, 0]
+    snap.planets["pos"][0] = [a, 0, 0]
+    snap.planets["vel"][0] = [0, omega * a, 0]
+    snap.star["vel"][0] = [0, 0, 0]
+    snap.gas["pos"][:] = l4
+    bary_velocity = units.MJUP_MSUN * np.array([0, omega * a, 0]) / (1 + units.MJUP_MSUN)
+    snap.gas["vel"][:] = bary_velocity + np.cross([0, 0, omega], l4 - bary)
+    cj = analysis.jacobi_constant(snap)
+    assert np.allclose(cj, analysis.l4_jacobi_constant(mu), rtol=1e-9)
+    early = analysis.captured_envelope(envelope_snapshot())
+    later_snap = envelope_snapshot()
+    later_snap.gas["rho"][300:310] = later_snap.gas["rho"][0]  # ten thin ones become dense
+    later = analysis.captured_envelope(later_snap)
+    assert np.array_equal(analysis.members_to_be(early, later), np.arange(300, 310))

@@ -1,8 +1,9 @@
 """Planet and disk analysis (SPEC §8)."""
 
+from protodisk.analysis.clumps import Clump, Merger, Track, find_clumps, track_clumps
 from protodisk.analysis.history import planet_history
 from protodisk.analysis.orbit import Orbit, orbital_elements, planet_orbit
-from protodisk.analysis.planet import Envelope, captured_envelope
+from protodisk.analysis.planet import Envelope, captured_envelope, hill_members, members_to_be
 from protodisk.analysis.profiles import (
     fourier_modes,
     largest_relative_deviation,
@@ -13,11 +14,42 @@ from protodisk.analysis.profiles import (
     toomre_q_profile,
 )
 from protodisk.analysis.rates import Rate, Rates, fit_rate, fit_rates
+from protodisk.analysis.regimes import (
+    GAP,
+    TRIGGERED,
+    TYPE_I,
+    UNSTABLE,
+    Gap,
+    classify,
+    effective_potential,
+    gap_depth,
+    gap_opening,
+    jacobi_constant,
+    l4_jacobi_constant,
+)
 from protodisk.analysis.spin import Spin, spin
 from protodisk.analysis.theory import tanaka_migration_rate
 
 __all__ = [
+    "GAP",
+    "TRIGGERED",
+    "TYPE_I",
+    "UNSTABLE",
+    "Clump",
     "Envelope",
+    "Gap",
+    "Merger",
+    "Track",
+    "classify",
+    "effective_potential",
+    "find_clumps",
+    "gap_depth",
+    "gap_opening",
+    "hill_members",
+    "jacobi_constant",
+    "l4_jacobi_constant",
+    "members_to_be",
+    "track_clumps",
     "Orbit",
     "Rate",
     "Rates",

@@ -40,40 +40,59 @@ def gas_density(snapshot: object) -> np.ndarray:
     return sph.density(snapshot.gas["pos"], snapshot.gas["mass"])[0]
 
 
-def captured_envelope(snapshot: object, planet: int = 0) -> Envelope:
-    """Iterates SPEC §8.2 from the planet particle alone: r_H from the current
-    mass and centre, ρ_H = 9 M_*/(4π r_p³), members = gas within r_H of the
-    centre denser than ρ_H, until the member set no longer changes.
-
-    Sums run over members sorted by id, so the result does not depend on the
-    order of the particles.
-    """
-    if snapshot.count("planets") <= planet:
-        raise ValueError(
-            f"planet: the snapshot has {snapshot.count('planets')} planet(s), no {planet}"
-        )
+def hill_members(
+    snapshot: object,
+    seed_mass: float,
+    seed_pos: np.ndarray,
+    seed_vel: np.ndarray,
+    rho: np.ndarray | None = None,
+    exclude: np.ndarray | None = None,
+) -> Envelope:
+    """The Hill iteration of SPEC §8.2 around a seed (a planet particle, or a
+    density peak for clumps): r_H from the current mass and centre, ρ_H =
+    9 M_*/(4π r_p³), members = gas within r_H of the centre denser than ρ_H,
+    until the member set no longer changes. ``exclude`` masks gas (by the
+    snapshot's order) that may not join. Sums run over members sorted by id,
+    so the result does not depend on the order of the particles."""
     star_pos, star_mass = snapshot.star["pos"][0], snapshot.star["mass"][0]
-    p = snapshot.planets
     gas = snapshot.gas
     by_id = np.argsort(gas["id"], kind="stable")
     pos, vel, mass, ids = gas["pos"][by_id], gas["vel"][by_id], gas["mass"][by_id], gas["id"][by_id]
-    rho = gas_density(snapshot)[by_id]
-    planet_mass, centre, velocity = p["mass"][planet], p["pos"][planet], p["vel"][planet]
+    rho = (gas_density(snapshot) if rho is None else rho)[by_id]
+    allowed = np.ones(len(ids), dtype=bool) if exclude is None else ~exclude[by_id]
+    centre, velocity = np.asarray(seed_pos, dtype=float), np.asarray(seed_vel, dtype=float)
     members = np.zeros(len(ids), dtype=bool)
     for iteration in range(1, MAX_ITERATIONS + 1):
-        total = planet_mass + mass[members].sum()
+        total = seed_mass + mass[members].sum()
         distance = np.linalg.norm(centre - star_pos)
         hill = distance * (total / (3.0 * star_mass)) ** (1.0 / 3.0)
         hill_density = 9.0 * star_mass / (4.0 * math.pi * distance**3)
         inside = np.linalg.norm(pos - centre, axis=1) < hill
-        new_members = inside & (rho > hill_density)
+        new_members = inside & (rho > hill_density) & allowed
         if iteration > 1 and np.array_equal(new_members, members):
             return Envelope(float(total), centre, velocity, float(hill), ids[members], iteration)
         members = new_members
         m = mass[members]
-        total = planet_mass + m.sum()
-        centre = (planet_mass * p["pos"][planet] + (m[:, None] * pos[members]).sum(axis=0)) / total
+        total = seed_mass + m.sum()
+        centre = (
+            seed_mass * np.asarray(seed_pos) + (m[:, None] * pos[members]).sum(axis=0)
+        ) / total
         velocity = (
-            planet_mass * p["vel"][planet] + (m[:, None] * vel[members]).sum(axis=0)
+            seed_mass * np.asarray(seed_vel) + (m[:, None] * vel[members]).sum(axis=0)
         ) / total
     raise RuntimeError(f"Hill iteration did not converge in {MAX_ITERATIONS} iterations")
+
+
+def captured_envelope(snapshot: object, planet: int = 0) -> Envelope:
+    """The planet's captured envelope: the Hill iteration from the planet particle alone."""
+    if snapshot.count("planets") <= planet:
+        raise ValueError(
+            f"planet: the snapshot has {snapshot.count('planets')} planet(s), no {planet}"
+        )
+    p = snapshot.planets
+    return hill_members(snapshot, p["mass"][planet], p["pos"][planet], p["vel"][planet])
+
+
+def members_to_be(earlier: Envelope, later: Envelope) -> np.ndarray:
+    """Ids of the gas that joins the planet between two snapshots, sorted."""
+    return np.setdiff1d(later.member_ids, earlier.member_ids)
