@@ -11,7 +11,6 @@ from pathlib import Path
 NOT_YET = {
     "run": "the simulation (time integration, snapshots, checkpoints)",
     "resume": "the simulation (time integration, snapshots, checkpoints)",
-    "analyze": "the planet and disk analysis",
     "view": "the browser viewer",
     "sweep": "parameter suites on Dask",
 }
@@ -121,6 +120,73 @@ def _movie(args: argparse.Namespace) -> None:
     print(f"Wrote {args.output}: {frames} frames.")
 
 
+def _analyze(args: argparse.Namespace) -> None:
+    import json
+
+    import h5py
+    import numpy as np
+
+    from protodisk import analysis, plots
+    from protodisk.render.movie import snapshot_files
+    from protodisk.snapshot import Snapshot
+
+    files = snapshot_files(args.run)
+    out = (args.run if args.run.is_dir() else args.run.parent) / "analysis"
+    history = analysis.planet_history(args.run, planet=args.planet)
+    window = tuple(args.window_years) if args.window_years else None
+    rates = analysis.fit_rates(history, window)
+    gap = analysis.gap_opening(history)
+    first, last = Snapshot.load(files[0]), Snapshot.load(files[-1])
+    theory = analysis.tanaka_migration_rate(
+        float(first.gas["mass"].sum()), float(first.planets["mass"][args.planet])
+    )
+    history.to_csv(out / "history.csv", index=False)
+    with h5py.File(out / "history.h5", "w") as f:
+        for column in history.columns:
+            f[column] = history[column].to_numpy()
+    edges = np.geomspace(
+        max(0.5, np.hypot(*first.gas["pos"][:, :2].T).min()),
+        np.hypot(*first.gas["pos"][:, :2].T).max(),
+        40,
+    )
+    profiles = [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
+    centres, q = analysis.toomre_q_profile(last, edges)
+    modes = analysis.fourier_modes(last, edges)
+    a_last = float(history["a_au"].iloc[-1])
+    power = analysis.power_at_lindblad_resonances(modes, centres, a_last)
+    summary = {
+        "snapshots": len(files),
+        "time_years": [float(history["time_years"].iloc[0]), float(history["time_years"].iloc[-1])],
+        "migration_rate_au_per_yr": rates.migration_au_per_yr.value,
+        "migration_rate_error_au_per_yr": rates.migration_au_per_yr.error,
+        "accretion_rate_msun_per_yr": rates.accretion_msun_per_yr.value,
+        "accretion_rate_error_msun_per_yr": rates.accretion_msun_per_yr.error,
+        "fit_window_years": list(rates.migration_au_per_yr.window),
+        "linear_theory_migration_rate_au_per_yr": theory,
+        "gap_opened": gap.opened,
+        "gap_time_years": gap.time_years,
+        "final_a_au": a_last,
+        "final_mass_mjup": float(history["mass_mjup"].iloc[-1]),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    width = max(len(k) for k in summary)
+    (out / "summary.txt").write_text(
+        "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
+    )
+    plots.history_figure(history, rates, out / "history.png")
+    plots.profiles_figure(profiles, out / "surface_density.png")
+    plots.toomre_figure(centres, q, out / "toomre_q.png")
+    plots.modes_figure(power, out / "modes.png")
+    m = rates.migration_au_per_yr
+    acc = rates.accretion_msun_per_yr
+    print(
+        f"Migration {m.value:.3g} ± {m.error:.2g} AU/yr (linear theory {theory:.3g}), accretion "
+        f"{acc.value:.3g} ± {acc.error:.2g} Msun/yr over {m.window[0]:.3g}–{m.window[1]:.3g} yr; "
+        f"{'gap opened at ' + format(gap.time_years, '.3g') + ' yr' if gap.opened else 'no gap'}. "
+        f"Wrote {out}."
+    )
+
+
 def _add_view_options(parser: argparse.ArgumentParser, width: float, pixels: int) -> None:
     parser.add_argument("--view", choices=VIEWS, default="face-on")
     parser.add_argument("--planet", type=int, default=0, help="planet followed by follow-planet")
@@ -175,6 +241,17 @@ def _parser() -> argparse.ArgumentParser:
     movie.add_argument("--fps", type=float, default=10.0)
     movie.add_argument("--quiet", action="store_true", help="no progress bar")
     movie.set_defaults(action=_movie)
+    analyze = commands.add_parser("analyze", help="planet history, rates, profiles and figures")
+    analyze.add_argument("run", type=Path, help="run directory, or a folder of snapshots")
+    analyze.add_argument("--planet", type=int, default=0)
+    analyze.add_argument(
+        "--window-years",
+        type=float,
+        nargs=2,
+        metavar=("START", "END"),
+        help="fit window (default: detected)",
+    )
+    analyze.set_defaults(action=_analyze)
     for name, what in NOT_YET.items():
         sub = commands.add_parser(name, help=f"not available yet: needs {what}")
         sub.add_argument("arguments", nargs="*")

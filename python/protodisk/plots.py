@@ -1,0 +1,105 @@
+"""matplotlib figures of histories, profiles and clumps (years, AU, Msun, M_Jup)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from protodisk import units  # noqa: E402
+
+
+def _save(figure: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(figure)
+    return path
+
+
+def history_figure(history: object, rates: object, path: str | Path) -> Path:
+    """a(t) and M_p(t) with the fitted straight lines over their windows."""
+    t = np.asarray(history["time_years"])
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 6.0))
+    for axes, column, rate, scale, label, unit in (
+        (top, "a_au", rates.migration_au_per_yr, 1.0, "a [AU]", "AU/yr"),
+        (
+            bottom,
+            "mass_mjup",
+            rates.accretion_msun_per_yr,
+            1 / units.MJUP_MSUN,
+            "M_p [M_Jup]",
+            "Msun/yr",
+        ),
+    ):
+        y = np.asarray(history[column])
+        axes.plot(t, y, "o", markersize=3)
+        low, high = rate.window
+        inside = (t >= low) & (t <= high)
+        offset = np.mean(y[inside]) - rate.value * scale * np.mean(t[inside])
+        fit_t = np.array([low, high])
+        axes.plot(
+            fit_t,
+            offset + rate.value * scale * fit_t,
+            "-",
+            label=f"{rate.value:.3g} ± {rate.error:.2g} per yr"
+            + (" (Msun)" if column == "mass_mjup" else " (AU)"),
+        )
+        axes.set_ylabel(label)
+        axes.legend()
+    bottom.set_xlabel("t [yr]")
+    return _save(figure, path)
+
+
+def profiles_figure(
+    profiles: Sequence[tuple[float, np.ndarray, np.ndarray]], path: str | Path
+) -> Path:
+    """Σ(R) at several times (time in years, bin centres in AU, Σ in Msun/AU²)."""
+    figure, axes = plt.subplots(figsize=(6.4, 4.5))
+    for time, centres, sigma in profiles:
+        axes.loglog(centres, sigma, label=f"t = {time:.3g} yr")
+    axes.set_xlabel("R [AU]")
+    axes.set_ylabel("Σ [Msun/AU²]")
+    axes.legend()
+    return _save(figure, path)
+
+
+def toomre_figure(centres: np.ndarray, q: np.ndarray, path: str | Path) -> Path:
+    """Toomre Q(R)."""
+    figure, axes = plt.subplots(figsize=(6.4, 4.5))
+    axes.semilogy(centres, q)
+    axes.axhline(1.0, color="grey", linestyle=":")
+    axes.set_xlabel("R [AU]")
+    axes.set_ylabel("Q")
+    return _save(figure, path)
+
+
+def modes_figure(power: Sequence[object], path: str | Path) -> Path:
+    """Mode amplitude at the inner and outer Lindblad resonances against m."""
+    figure, axes = plt.subplots(figsize=(6.4, 4.5))
+    m = [p.m for p in power]
+    axes.semilogy(m, [p.inner for p in power], "o-", label="inner Lindblad resonance")
+    axes.semilogy(m, [p.outer for p in power], "s-", label="outer Lindblad resonance")
+    axes.set_xlabel("m")
+    axes.set_ylabel("|δΣ/Σ|_m")
+    axes.legend()
+    return _save(figure, path)
+
+
+def clump_tracks_figure(tracks: Sequence[object], path: str | Path) -> Path:
+    """Semi-major axis and mass of each clump over time."""
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 6.0))
+    for k, track in enumerate(tracks):
+        top.plot(track.times_years, track.a_au, "-o", markersize=3, label=f"clump {k}")
+        bottom.plot(track.times_years, track.masses_mjup, "-o", markersize=3)
+    top.set_ylabel("a [AU]")
+    bottom.set_ylabel("M [M_Jup]")
+    bottom.set_xlabel("t [yr]")
+    if tracks:
+        top.legend()
+    return _save(figure, path)
