@@ -47,8 +47,7 @@ def history_figure(history: object, rates: object, path: str | Path) -> Path:
             fit_t,
             offset + rate.value * scale * fit_t,
             "-",
-            label=f"{rate.value:.3g} ± {rate.error:.2g} per yr"
-            + (" (Msun)" if column == "mass_mjup" else " (AU)"),
+            label=f"{rate.value:.3g} ± {rate.error:.2g} {unit}",
         )
         axes.set_ylabel(label)
         axes.legend()
