@@ -301,3 +301,19 @@ def test_jacobi_constant_at_l4_and_members_to_be():
     later_snap.gas["rho"][300:310] = later_snap.gas["rho"][0]  # ten thin ones become dense
     later = analysis.captured_envelope(later_snap)
     assert np.array_equal(analysis.members_to_be(early, later), np.arange(300, 310))
+
+
+def test_planet_spin_of_a_rotating_envelope():
+    snap = envelope_snapshot()
+    offset = snap.gas["pos"] - snap.planets["pos"][0]
+    omega = 3.0
+    snap.gas["vel"] = snap.planets["vel"][0] + omega * np.column_stack(
+        [-offset[:, 1], offset[:, 0], np.zeros(len(offset))]
+    )
+    result = analysis.planet_spin(snap)
+    assert result.angular_momentum[2] > 0
+    assert result.period == pytest.approx(2 * np.pi / omega, rel=0.05)
+    with pytest.raises(ValueError, match="no captured envelope"):
+        thin = envelope_snapshot()
+        thin.gas["rho"][:] = 0.0
+        analysis.planet_spin(thin)

@@ -24,7 +24,16 @@ def migrating_run(tmp_path_factory):
 
 
 def test_analyze_writes_history_summary_and_figures(migrating_run, tmp_path):
-    out = protodisk("analyze", str(migrating_run), "--window-years", "0", "30", cwd=tmp_path)
+    out = protodisk(
+        "analyze",
+        str(migrating_run),
+        "--window-years",
+        "0",
+        "30",
+        "--clump-density",
+        "0.01",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     assert "Migration" in out.stdout
     analysis_dir = migrating_run / "analysis"
@@ -45,6 +54,9 @@ def test_analyze_writes_history_summary_and_figures(migrating_run, tmp_path):
     # envelope's small share of mass in the fitted μ).
     assert summary["migration_rate_au_per_yr"] == pytest.approx(-0.01 / 2.55, rel=0.02)
     assert summary["linear_theory_migration_rate_au_per_yr"] < 0
+    assert summary["classification"] == "Type I migration"
+    assert summary["clumps_exterior_to_planet"] == 0
+    assert (analysis_dir / "clumps.png").is_file()
 
 
 def test_analyze_refuses_an_empty_run(tmp_path):

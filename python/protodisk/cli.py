@@ -154,6 +154,15 @@ def _analyze(args: argparse.Namespace) -> None:
     modes = analysis.fourier_modes(last, edges)
     a_last = float(history["a_au"].iloc[-1])
     power = analysis.power_at_lindblad_resonances(modes, centres, a_last)
+    exterior = 0
+    if args.clump_density is not None:
+        found = [
+            (float(t), analysis.find_clumps(Snapshot.load(f), args.clump_density))
+            for t, f in zip(history["time_years"], files, strict=True)
+        ]
+        tracks, mergers = analysis.track_clumps(found)
+        exterior = sum(1 for c in found[-1][1] if c.a_au > a_last)
+        plots.clump_tracks_figure(tracks, out / "clumps.png")
     summary = {
         "snapshots": len(files),
         "time_years": [float(history["time_years"].iloc[0]), float(history["time_years"].iloc[-1])],
@@ -163,6 +172,8 @@ def _analyze(args: argparse.Namespace) -> None:
         "accretion_rate_error_msun_per_yr": rates.accretion_msun_per_yr.error,
         "fit_window_years": list(rates.migration_au_per_yr.window),
         "linear_theory_migration_rate_au_per_yr": theory,
+        "classification": analysis.classify(gap, exterior, 0),
+        "clumps_exterior_to_planet": exterior if args.clump_density is not None else None,
         "gap_opened": gap.opened,
         "gap_time_years": gap.time_years,
         "final_a_au": a_last,
@@ -250,6 +261,12 @@ def _parser() -> argparse.ArgumentParser:
         nargs=2,
         metavar=("START", "END"),
         help="fit window (default: detected)",
+    )
+    analyze.add_argument(
+        "--clump-density",
+        type=float,
+        metavar="RHO",
+        help="find and track clumps denser than RHO (Msun/AU^3)",
     )
     analyze.set_defaults(action=_analyze)
     for name, what in NOT_YET.items():

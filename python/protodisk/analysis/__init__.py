@@ -27,7 +27,7 @@ from protodisk.analysis.regimes import (
     jacobi_constant,
     l4_jacobi_constant,
 )
-from protodisk.analysis.spin import Spin, spin
+from protodisk.analysis.spin import Spin, planet_spin, spin
 from protodisk.analysis.theory import tanaka_migration_rate
 
 __all__ = [
@@ -63,6 +63,7 @@ __all__ = [
     "orbital_elements",
     "planet_history",
     "planet_orbit",
+    "planet_spin",
     "power_at_lindblad_resonances",
     "spin",
     "surface_density",

@@ -41,3 +41,19 @@ def spin(positions_au: ArrayLike, velocities: ArrayLike, masses_msun: ArrayLike)
     radius_jupiter_density = (total / (4.0 / 3.0 * math.pi * RHO_JUPITER)) ** (1.0 / 3.0)
     shrunken = 0.4 * total * radius_jupiter_density**2 * 2.0 * math.pi / size
     return Spin(angular_momentum, 2.0 * math.pi * inertia / size, float(shrunken))
+
+
+def planet_spin(snapshot: object, planet: int = 0) -> Spin:
+    """Spin of a planet particle together with its captured envelope (SPEC §8.2, §8.7)."""
+    from protodisk.analysis.planet import captured_envelope
+
+    envelope = captured_envelope(snapshot, planet)
+    if len(envelope.member_ids) == 0:
+        raise ValueError(f"planet: planet {planet} has no captured envelope to spin")
+    members = np.isin(snapshot.gas["id"], envelope.member_ids)
+    p = snapshot.planets
+    return spin(
+        np.vstack([p["pos"][planet], snapshot.gas["pos"][members]]),
+        np.vstack([p["vel"][planet], snapshot.gas["vel"][members]]),
+        np.concatenate([[p["mass"][planet]], snapshot.gas["mass"][members]]),
+    )
