@@ -13,33 +13,19 @@ import time
 
 import numpy as np
 
-from protodisk import gravity, units
-
-#: Density that fixes the gas softening length (SPEC §3), Msun/AU³.
-RHO_SOFTENING = 3.73e-5
+from protodisk import gravity, ic, units
 
 
 def standard_disk(n_particles: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions (AU), masses (Msun) and softenings (AU) of the standard disk + planet.
-
-    The gas follows SPEC §7 (inverse-CDF radii, Gaussian heights); the planet
-    is the last particle, with softening r_H/5.
-    """
-    r_in, r_out, disk_mass, aspect = 1.0, 25.0, 0.01, 0.05
-    rng = np.random.Generator(np.random.MT19937(seed))
-    u = rng.random(n_particles)
-    radius = (u * (np.sqrt(r_out) - np.sqrt(r_in)) + np.sqrt(r_in)) ** 2
-    azimuth = 2.0 * np.pi * rng.random(n_particles)
-    height = aspect * radius * rng.standard_normal(n_particles)
-    gas_pos = np.column_stack([radius * np.cos(azimuth), radius * np.sin(azimuth), height])
-    gas_mass = disk_mass / n_particles
-    gas_softening = (gas_mass / (4.0 / 3.0 * np.pi * RHO_SOFTENING)) ** (1.0 / 3.0)
-    planet_mass = units.mjup_to_msun(1.0)
-    hill_radius = 5.2 * (planet_mass / 3.0) ** (1.0 / 3.0)
-    pos = np.vstack([gas_pos, [[5.2, 0.0, 0.0]]])
-    mass = np.append(np.full(n_particles, gas_mass), planet_mass)
-    softening = np.append(np.full(n_particles, gas_softening), hill_radius / 5.0)
-    return pos, mass, softening
+    """Positions (AU), masses (Msun) and softenings (AU) of the standard disk's
+    gas (SPEC §7, 10) with its 1 M_Jup planet at 5.2 AU as the last particle."""
+    snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=n_particles, seed=seed)
+    gas, planet = snap.gas, snap.planets
+    return (
+        np.vstack([gas["pos"], planet["pos"]]),
+        np.concatenate([gas["mass"], planet["mass"]]),
+        np.concatenate([gas["softening"], planet["softening"]]),
+    )
 
 
 def relative_errors(acc: np.ndarray, reference: np.ndarray) -> np.ndarray:
