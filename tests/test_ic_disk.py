@@ -78,6 +78,9 @@ def _ring_sum_acceleration(radius: float) -> float:
     return -(potential(radius + step) - potential(radius - step)) / (2 * step)
 
 
+# quad flags round-off near the ring's logarithmic singularity at a = R; the
+# comparison below shows the integral is still good to 2e-4.
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 @pytest.mark.parametrize("radius", [2.0, 5.2, 12.0, 22.0])
 def test_legendre_series_matches_the_ring_sum(radius):
     expected = _ring_sum_acceleration(radius)
