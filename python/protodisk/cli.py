@@ -144,11 +144,8 @@ def _analyze(args: argparse.Namespace) -> None:
     with h5py.File(out / "history.h5", "w") as f:
         for column in history.columns:
             f[column] = history[column].to_numpy()
-    edges = np.geomspace(
-        max(0.5, np.hypot(*first.gas["pos"][:, :2].T).min()),
-        np.hypot(*first.gas["pos"][:, :2].T).max(),
-        40,
-    )
+    radius = np.hypot(*first.gas["pos"][:, :2].T)
+    edges = np.geomspace(max(0.5, radius.min()), radius.max(), 40)
     profiles = [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
     centres, q = analysis.toomre_q_profile(last, edges)
     modes = analysis.fourier_modes(last, edges)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from protodisk import _engine
+from protodisk._arrays import values, vectors
 
 #: Default opening angle θ (radians): a cell is used as an expansion when the
 #: cone from the target bucket holding it is narrower than θ.
@@ -20,19 +21,6 @@ DEFAULT_THETA: float = _engine.DEFAULT_THETA
 MULTIPOLE_ORDER: int = _engine.MULTIPOLE_ORDER
 
 _METHODS = ("tree", "direct")
-
-
-def _as_float_array(value: ArrayLike, name: str, ndim: int) -> np.ndarray:
-    try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise _engine.InvalidArgumentError(
-            f"{name}: not convertible to float64 ({error})"
-        ) from None
-    if array.ndim != ndim:
-        expected = "(N, 3)" if ndim == 2 else "(N,)"
-        raise _engine.InvalidArgumentError(f"{name}: expected shape {expected}, got {array.shape}")
-    return array
 
 
 def accelerations(
@@ -67,9 +55,9 @@ def accelerations(
         raise _engine.InvalidArgumentError(
             f"method: unknown method {method!r} (expected one of {', '.join(_METHODS)})"
         )
-    pos_array = _as_float_array(pos, "pos", 2)
-    mass_array = _as_float_array(mass, "mass", 1)
-    softening_array = _as_float_array(softening, "softening", 1)
+    pos_array = vectors(pos, "pos")
+    mass_array = values(mass, "mass")
+    softening_array = values(softening, "softening")
     return _engine.gravity_field(
         pos_array, mass_array, softening_array, float(theta), method, threads
     )

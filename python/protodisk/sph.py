@@ -13,25 +13,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from protodisk import _engine, units
+from protodisk._arrays import values, vectors
 
 #: Default number of neighbours within 2h (the particle itself not counted).
 DEFAULT_NEIGHBOURS: int = _engine.DEFAULT_NEIGHBOURS
 
 EQUATIONS_OF_STATE = ("isothermal-profile", "isothermal-fixed", "adiabatic", "adiabatic-capped")
-
-
-def _vectors(value: ArrayLike, name: str) -> np.ndarray:
-    array = np.ascontiguousarray(value, dtype=np.float64)
-    if array.ndim != 2 or array.shape[1] != 3:
-        raise _engine.InvalidArgumentError(f"{name}: expected shape (N, 3), got {array.shape}")
-    return array
-
-
-def _values(value: ArrayLike, name: str) -> np.ndarray:
-    array = np.ascontiguousarray(value, dtype=np.float64)
-    if array.ndim != 1:
-        raise _engine.InvalidArgumentError(f"{name}: expected shape (N,), got {array.shape}")
-    return array
 
 
 def power_law_temperature_table(
@@ -128,11 +115,11 @@ def hydro(
         else [float(t) for t in np.ravel(profile_temperature_k)],
     )
     result = _engine.sph_hydro(
-        _vectors(pos, "pos"),
-        _vectors(vel, "vel"),
-        _values(mass, "mass"),
-        _values(thermal, "thermal"),
-        None if h is None else _values(h, "h"),
+        vectors(pos, "pos"),
+        vectors(vel, "vel"),
+        values(mass, "mass"),
+        values(thermal, "thermal"),
+        None if h is None else values(h, "h"),
         eos,
         table[0],
         table[1],
@@ -162,7 +149,7 @@ def density(
     h is half the distance to the ``n_neighbours``-th nearest other particle,
     so exactly that many lie within 2h; ρ_a = Σ_b m_b (W(r, h_a) + W(r, h_b))/2.
     """
-    pos_array = _vectors(pos, "pos")
+    pos_array = vectors(pos, "pos")
     result = hydro(
         pos_array,
         np.zeros_like(pos_array),
@@ -179,7 +166,7 @@ def smoothing_lengths(
     pos: ArrayLike, n_neighbours: int = DEFAULT_NEIGHBOURS, threads: int | None = None
 ) -> np.ndarray:
     """Smoothing lengths (AU): half the distance to the ``n_neighbours``-th nearest other."""
-    return _engine.sph_smoothing_lengths(_vectors(pos, "pos"), int(n_neighbours), threads)
+    return _engine.sph_smoothing_lengths(vectors(pos, "pos"), int(n_neighbours), threads)
 
 
 def cooled_internal_energy(
@@ -197,9 +184,9 @@ def cooled_internal_energy(
     τ is ``cooling_time`` or β/Ω(R) with ``cooling_beta``; the update is the
     exact solution u exp(−dt/τ), kept above ``floor`` (default 0).
     """
-    pos_array = _vectors(pos, "pos")
-    u_array = _values(u, "u")
-    floor_array = np.zeros_like(u_array) if floor is None else _values(floor, "floor")
+    pos_array = vectors(pos, "pos")
+    u_array = values(u, "u")
+    floor_array = np.zeros_like(u_array) if floor is None else values(floor, "floor")
     return _engine.cooled_internal_energy(
         pos_array,
         u_array,

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from protodisk import sph
+from protodisk.ic.disk import hill_radius
 
 #: Iterations after which the Hill iteration is declared not to converge.
 MAX_ITERATIONS = 100
@@ -65,7 +66,7 @@ def hill_members(
     for iteration in range(1, MAX_ITERATIONS + 1):
         total = seed_mass + mass[members].sum()
         distance = np.linalg.norm(centre - star_pos)
-        hill = distance * (total / (3.0 * star_mass)) ** (1.0 / 3.0)
+        hill = hill_radius(distance, total, star_mass)
         hill_density = 9.0 * star_mass / (4.0 * math.pi * distance**3)
         inside = np.linalg.norm(pos - centre, axis=1) < hill
         new_members = inside & (rho > hill_density) & allowed

@@ -102,35 +102,25 @@ def toomre_q_profile(
     ring-mean rotation curve (κ² = R dΩ²/dR + 4Ω²), Σ from the particles.
     Use rings narrow enough for the rotation curve's slope to be resolved."""
     centres, sigma = surface_density(snapshot, edges_au)
-    edges = np.asarray(edges_au, dtype=float)
     offset = snapshot.gas["pos"] - snapshot.star["pos"][0]
     velocity = snapshot.gas["vel"] - snapshot.star["vel"][0]
     radius = np.hypot(offset[:, 0], offset[:, 1])
-    v_phi = (offset[:, 0] * velocity[:, 1] - offset[:, 1] * velocity[:, 0]) / radius
-    ring = np.digitize(radius, edges) - 1
-    mass = snapshot.gas["mass"]
-    weight = np.bincount(ring[(ring >= 0) & (ring < len(centres))], minlength=len(centres)).astype(
-        float
-    )
+    angular_velocity = (offset[:, 0] * velocity[:, 1] - offset[:, 1] * velocity[:, 0]) / radius**2
+    ring = np.digitize(radius, np.asarray(edges_au, dtype=float)) - 1
     valid = (ring >= 0) & (ring < len(centres))
-    total = np.bincount(ring[valid], weights=mass[valid], minlength=len(centres))
+    mass = snapshot.gas["mass"][valid]
+
+    def ring_mean(quantity: np.ndarray) -> np.ndarray:
+        sums = np.bincount(ring[valid], weights=mass * quantity[valid], minlength=len(centres))
+        return sums / np.bincount(ring[valid], weights=mass, minlength=len(centres))
+
     with np.errstate(invalid="ignore", divide="ignore"):
-        omega = (
-            np.bincount(ring[valid], weights=(mass * v_phi / radius)[valid], minlength=len(centres))
-            / total
-        )
-        temperature = (
-            np.bincount(
-                ring[valid],
-                weights=(mass * snapshot.gas["temperature"])[valid],
-                minlength=len(centres),
-            )
-            / total
-        )
+        omega = ring_mean(angular_velocity)
+        temperature = ring_mean(snapshot.gas["temperature"])
         # κ² = R dΩ²/dR + 4Ω² = Ω² (d ln Ω²/d ln R + 4): the logarithmic slope
         # is smooth for power laws, where the two terms nearly cancel.
         kappa2 = omega**2 * (np.gradient(np.log(omega**2), np.log(centres)) + 4)
         sound_speed = np.sqrt(temperature / units.kelvin_per_code_specific_energy(mu))
         q = sound_speed * np.sqrt(np.clip(kappa2, 0, None)) / (math.pi * units.G * sigma)
-    q[weight == 0] = np.nan
+    q[sigma == 0] = np.nan
     return centres, q

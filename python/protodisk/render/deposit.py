@@ -65,6 +65,11 @@ def _smoothing_lengths(snapshot: Snapshot, threads: int | None) -> np.ndarray:
     return sph.smoothing_lengths(snapshot.gas["pos"], threads=threads)
 
 
+def _unit(quantity: str) -> str:
+    """Unit of a gas array: temperatures in K, everything else in code units."""
+    return "K" if quantity == "temperature" else "code units"
+
+
 def _markers(snapshot: Snapshot) -> dict[str, np.ndarray]:
     marks = {"star": snapshot.star["pos"][0]}
     for k, position in enumerate(snapshot.planets["pos"]):
@@ -106,7 +111,7 @@ def splatter(
         weighted = splat(*args, mass * gas[quantity][keep], *size, threads=threads)
         with np.errstate(invalid="ignore", divide="ignore"):
             data = np.where(column > 0, weighted / (column * view.pixel_au**2), np.nan)
-        unit = "K" if quantity == "temperature" else "code units"
+        unit = _unit(quantity)
     return Image(data, view, quantity, unit, scale, limits, _markers(snapshot) if markers else {})
 
 
@@ -176,5 +181,6 @@ def pointlike(
         for a in (u[keep], v[keep], ones, gas[quantity][keep])
     ]
     data = _engine.render_deposit(*arrays, view.width_px, view.height_px, "pointlike", None)
-    unit = "K" if quantity == "temperature" else "code units"
-    return Image(data, view, quantity, unit, scale, limits, _markers(snapshot) if markers else {})
+    return Image(
+        data, view, quantity, _unit(quantity), scale, limits, _markers(snapshot) if markers else {}
+    )

@@ -147,21 +147,14 @@ impl Gas<'_> {
 /// to the `n_neighbours`-th nearest other particle.
 pub fn smoothing_lengths(position: &[[f64; 3]], n_neighbours: usize) -> Result<Vec<f64>> {
     let unit = vec![1.0; position.len()];
-    let particles = crate::particles::PointMasses::new(position, &unit, &unit)?;
+    let tree = neighbourhood::gas_tree(position, &unit)?;
     ensure_argument!(
         n_neighbours >= 1 && n_neighbours < position.len(),
         "n_neighbours",
         "{n_neighbours} is not allowed for {} particles (expected 1 <= n_neighbours < N)",
         position.len()
     );
-    let tree = crate::tree::Tree::build(particles, crate::tree::DEFAULT_BUCKET_SIZE);
-    let by_slot: Vec<f64> = {
-        use rayon::prelude::*;
-        (0..tree.len())
-            .into_par_iter()
-            .map(|s| 0.5 * crate::neighbours::kth_neighbour_distance(&tree, s, n_neighbours))
-            .collect()
-    };
+    let by_slot = neighbourhood::smoothing_by_slot(&tree, n_neighbours);
     let mut out = vec![0.0; by_slot.len()];
     for (&i, h) in tree.order.iter().zip(by_slot) {
         out[i as usize] = h;

@@ -8,6 +8,20 @@ use crate::neighbours::{kth_neighbour_distance, mutual_ball};
 use crate::particles::PointMasses;
 use crate::tree::{Tree, DEFAULT_BUCKET_SIZE};
 
+/// The tree over gas positions (softening plays no part in SPH).
+pub fn gas_tree(position: &[[f64; 3]], mass: &[f64]) -> Result<Tree> {
+    let unit = vec![1.0; position.len()];
+    Ok(Tree::build(PointMasses::new(position, mass, &unit)?, DEFAULT_BUCKET_SIZE))
+}
+
+/// h of every slot: half the distance to its `n_neighbours`-th nearest other particle.
+pub fn smoothing_by_slot(tree: &Tree, n_neighbours: usize) -> Vec<f64> {
+    (0..tree.len())
+        .into_par_iter()
+        .map(|s| 0.5 * kth_neighbour_distance(tree, s, n_neighbours))
+        .collect()
+}
+
 /// Gas particles in tree order with their smoothing lengths and, for each,
 /// the sorted slots b with r_ab < 2 max(h_a, h_b) (itself included).
 pub struct Neighbourhood {
@@ -27,8 +41,7 @@ impl Neighbourhood {
         smoothing: Option<&[f64]>,
         n_neighbours: usize,
     ) -> Result<Neighbourhood> {
-        let unit = vec![1.0; position.len()];
-        let tree = Tree::build(PointMasses::new(position, mass, &unit)?, DEFAULT_BUCKET_SIZE);
+        let tree = gas_tree(position, mass)?;
         let h: Vec<f64> = match smoothing {
             Some(given) => {
                 ensure_argument!(
@@ -48,10 +61,7 @@ impl Neighbourhood {
                 }
                 tree.order.iter().map(|&i| given[i as usize]).collect()
             }
-            None => (0..tree.len())
-                .into_par_iter()
-                .map(|s| 0.5 * kth_neighbour_distance(&tree, s, n_neighbours))
-                .collect(),
+            None => smoothing_by_slot(&tree, n_neighbours),
         };
         if let Some(s) = h.iter().position(|&h| h <= 0.0) {
             ensure_argument!(
