@@ -4,9 +4,19 @@ Code units are AU, Msun and G = 1 (SPEC §1); public functions say their
 units in argument names or docstrings.
 """
 
-from protodisk import gravity, sph, units
-from protodisk._engine import InvalidArgumentError
-
 __version__ = "0.1.0"
 
-__all__ = ["InvalidArgumentError", "gravity", "sph", "units", "__version__"]
+from protodisk import gravity, sph, units  # noqa: E402
+from protodisk._engine import InvalidArgumentError  # noqa: E402
+from protodisk.simulation import Simulation  # noqa: E402
+from protodisk.snapshot import Snapshot  # noqa: E402
+
+__all__ = [
+    "InvalidArgumentError",
+    "Simulation",
+    "Snapshot",
+    "gravity",
+    "sph",
+    "units",
+    "__version__",
+]

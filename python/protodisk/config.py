@@ -1,17 +1,19 @@
 """Run files: TOML in, validated pydantic models out, errors that name the field.
 
-Sections so far: ``[star]``, ``[disk]``, ``[[planets]]`` and
-``[initial_conditions]``; physics, numerics and output join them with the
-simulation.
+Sections: ``[star]``, ``[disk]``, ``[[planets]]`` and ``[initial_conditions]``
+build the disk; ``[physics]``, ``[numerics]`` and ``[output]`` configure the
+simulation (the same models ``protodisk.Simulation`` takes from Python).
 """
 
 from __future__ import annotations
 
 import difflib
+import math
 import sys
 from pathlib import Path
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from protodisk.ic.models import Disk, Planet, Star
 
@@ -37,6 +39,85 @@ class InitialConditions(BaseModel):
     )
 
 
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Physics(_Section):
+    """What is simulated: gravity, dimensionality, thermal physics, viscosity (SPEC §4–5)."""
+
+    self_gravity: bool = Field(True, description="gas–gas gravity (star and planets always pull)")
+    two_d: bool = Field(False, description="keep every particle in the plane z = 0")
+    eos: Literal["isothermal-profile", "isothermal-fixed", "adiabatic", "adiabatic-capped"] = (
+        "isothermal-profile"
+    )
+    temperature_table: list[tuple[float, float]] | None = Field(
+        None,
+        description="(R in AU, T in K) pairs of the profile; default: the disk model's T(R)",
+    )
+    mu: float | None = Field(None, gt=0, description="mean molecular weight; default the disk's")
+    gamma: float = Field(5.0 / 3.0, gt=1, description="adiabatic index")
+    temperature_max_k: float | None = Field(None, gt=0, description="cap of adiabatic-capped, K")
+    cooling: Literal["none", "constant", "beta"] = "none"
+    cooling_time_years: float | None = Field(None, gt=0, description="constant cooling time, yr")
+    cooling_beta: float | None = Field(None, gt=0, description="τ_cool = β/Ω")
+    cooling_floor: bool = Field(False, description="never cool below the profile temperature")
+    alpha: float = Field(1.0, ge=0, description="linear artificial viscosity α")
+    beta: float = Field(2.0, ge=0, description="quadratic artificial viscosity β")
+    viscosity_eta: float = Field(0.1, ge=0, description="η of μ_ab (softens r → 0)")
+    balsara: bool = Field(True, description="Balsara switch on the viscosity")
+    n_neighbours: int = Field(32, ge=2, description="neighbours within 2h (itself not counted)")
+
+    @model_validator(mode="after")
+    def _parameters_of_the_choice(self) -> Physics:
+        if self.eos == "adiabatic-capped" and self.temperature_max_k is None:
+            raise ValueError("eos = 'adiabatic-capped' needs temperature_max_k")
+        if self.cooling == "constant" and self.cooling_time_years is None:
+            raise ValueError("cooling = 'constant' needs cooling_time_years")
+        if self.cooling == "beta" and self.cooling_beta is None:
+            raise ValueError("cooling = 'beta' needs cooling_beta")
+        if self.cooling != "none" and not self.eos.startswith("adiabatic"):
+            raise ValueError(f"cooling = {self.cooling!r} needs an adiabatic eos, not {self.eos!r}")
+        if self.temperature_table is not None:
+            radii = [r for r, _ in self.temperature_table]
+            if len(radii) < 1 or any(b <= a for a, b in zip(radii, radii[1:], strict=False)):
+                raise ValueError("temperature_table: radii must increase strictly")
+            if any(not (t > 0 and math.isfinite(t)) for _, t in self.temperature_table):
+                raise ValueError("temperature_table: temperatures must be finite and > 0")
+        return self
+
+
+class Numerics(_Section):
+    """How it is integrated (SPEC §3, §6)."""
+
+    theta: float = Field(0.7, gt=0, le=1.5, description="opening angle of the gravity tree")
+    eta: float = Field(0.1, gt=0, description="acceleration criterion dt ≤ η sqrt(ε/|a|)")
+    eta_courant: float = Field(0.4, gt=0, description="Courant factor η_C")
+    base_step_years: float = Field(
+        16.0 / (2.0 * math.pi), gt=0, description="base step Δ_0, yr (16 code units)"
+    )
+    max_rung: int = Field(20, ge=0, le=30, description="deepest rung: steps Δ_0/2^max_rung")
+    rebuild_fraction: float = Field(
+        0.1, ge=0, le=1, description="rebuild the tree when this fraction of the gas is active"
+    )
+
+
+class Output(_Section):
+    """What is written, and how often."""
+
+    run_dir: str = Field("run", min_length=1, description="run directory")
+    snapshot_every_years: float = Field(2.55, gt=0, description="snapshot interval, yr")
+    checkpoint_every_minutes: float = Field(30.0, gt=0, description="checkpoint interval, wall min")
+
+
+class SimulationConfig(_Section):
+    """Everything a Simulation needs besides its particles."""
+
+    physics: Physics = Physics()
+    numerics: Numerics = Numerics()
+    output: Output = Output()
+
+
 class RunFile(BaseModel):
     """A whole run file."""
 
@@ -46,6 +127,14 @@ class RunFile(BaseModel):
     disk: Disk = Disk()
     planets: list[Planet] = [Planet()]
     initial_conditions: InitialConditions = InitialConditions()
+    physics: Physics = Physics()
+    numerics: Numerics = Numerics()
+    output: Output = Output()
+    t_end_years: float = Field(326.0, gt=0, description="simulated time to reach, yr")
+
+    def simulation_config(self) -> SimulationConfig:
+        """The simulation's part of the run file."""
+        return SimulationConfig(physics=self.physics, numerics=self.numerics, output=self.output)
 
     @classmethod
     def load(cls, path: str | Path) -> RunFile:

@@ -13,12 +13,18 @@ pub enum EngineError {
         /// What is wrong and what was expected.
         reason: String,
     },
+    /// The integration broke down: some particles went non-finite.
+    NumericalBreakdown {
+        /// Which particles, where, and since when.
+        report: String,
+    },
 }
 
 impl fmt::Display for EngineError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EngineError::InvalidArgument { argument, reason } => write!(f, "{argument}: {reason}"),
+            EngineError::NumericalBreakdown { report } => write!(f, "{report}"),
         }
     }
 }

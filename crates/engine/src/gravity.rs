@@ -34,7 +34,7 @@ use crate::error::Result;
 use crate::multipole::{local_add_cell, local_field, local_shifted, Local, N_MOMENTS};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::particles::PointMasses;
-use crate::tree::{Node, Tree, DEFAULT_BUCKET_SIZE};
+use crate::tree::{ActiveMarks, Fitted, Frame, Node, Tree, DEFAULT_BUCKET_SIZE};
 
 /// Cells with fewer particles are always summed particle by particle.
 pub const MIN_CELL_PARTICLES: usize = 4;
@@ -71,28 +71,40 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// Nodes at least this large are split between threads.
 const PARALLEL_MIN_PARTICLES: usize = 4096;
 
-/// The tree walking against itself at one opening angle.
-struct Walk<'t> {
-    tree: &'t Tree,
+/// The tree, seen through a frame, walking against itself at one opening
+/// angle, for every target or for the marked ones only.
+struct Walk<'a, F: Frame> {
+    frame: &'a F,
     acceptance: f64,
+    targets: Option<&'a ActiveMarks>,
 }
 
-impl Walk<'_> {
+impl<F: Frame> Walk<'_, F> {
     /// True when source `s` may act on all of target `t` through an expansion.
     #[inline]
-    fn well_separated(&self, s: &Node, t: &Node, t_centre: [f64; 3]) -> bool {
-        let d = distance(s.com, t_centre);
-        let extent = s.b_max + t.radius;
+    fn well_separated(&self, s_id: usize, t_id: usize, t_centre: [f64; 3]) -> bool {
+        let nodes = &self.frame.tree().nodes;
+        let (s, t) = (&nodes[s_id], &nodes[t_id]);
+        let d = distance(self.frame.com(s_id), t_centre);
+        let extent = self.frame.b_max(s_id) + self.frame.radius(t_id);
         s.count() >= MIN_CELL_PARTICLES
             && extent < self.acceptance * d
             && d > extent + s.softening_max + t.softening_max
     }
 
-    /// Field at every slot of target node `t`, written to `out` (its slots in order).
+    fn is_target(&self, slot: usize) -> bool {
+        self.targets.is_none_or(|marks| marks.slot_active(slot))
+    }
+
+    /// Field at every (target) slot of node `t`, written to `out` (its slots in order).
     fn descend(&self, t_id: u32, checks: &[u32], local: Local, out: &mut [([f64; 3], f64)]) {
-        let tree = self.tree;
+        if self.targets.is_some_and(|marks| !marks.node_active(t_id as usize)) {
+            return;
+        }
+        let (frame, tree) = (self.frame, self.frame.tree());
         let t = &tree.nodes[t_id as usize];
-        let t_centre = t.centre();
+        let t_centre = frame.centre(t_id as usize);
+        let t_radius = frame.radius(t_id as usize);
         let is_group = t.is_leaf() || t.count() <= TARGET_GROUP_SIZE;
         let mut local = local;
         let mut kept = Vec::with_capacity(checks.len());
@@ -100,8 +112,9 @@ impl Walk<'_> {
         let mut queue: Vec<u32> = checks.iter().rev().copied().collect();
         while let Some(s_id) = queue.pop() {
             let s = &tree.nodes[s_id as usize];
-            if self.well_separated(s, t, t_centre) {
-                let r = [t_centre[0] - s.com[0], t_centre[1] - s.com[1], t_centre[2] - s.com[2]];
+            if self.well_separated(s_id as usize, t_id as usize, t_centre) {
+                let com = frame.com(s_id as usize);
+                let r = [t_centre[0] - com[0], t_centre[1] - com[1], t_centre[2] - com[2]];
                 local_add_cell(&mut local, &tree.moments[s_id as usize], r);
             } else if is_group {
                 if s.is_leaf() {
@@ -110,7 +123,7 @@ impl Walk<'_> {
                     queue.push(s.right);
                     queue.push(s.left);
                 }
-            } else if !s.is_leaf() && s.b_max >= t.radius {
+            } else if !s.is_leaf() && frame.b_max(s_id as usize) >= t_radius {
                 queue.push(s.right);
                 queue.push(s.left);
             } else {
@@ -118,9 +131,12 @@ impl Walk<'_> {
             }
         }
         if is_group {
-            let sources = Sources::gather(tree, &direct, t);
+            let sources = Sources::gather(frame, &direct, t);
             for (k, slot) in (t.start as usize..t.end as usize).enumerate() {
-                let x = tree.position[slot];
+                if !self.is_target(slot) {
+                    continue;
+                }
+                let x = frame.position(slot);
                 let offset = [x[0] - t_centre[0], x[1] - t_centre[1], x[2] - t_centre[2]];
                 let (mut acc, mut potential) = local_field(&local, offset);
                 let (pair_acc, pair_potential) = sources.pull_on(x, tree.softening[slot], k);
@@ -132,13 +148,13 @@ impl Walk<'_> {
             }
             return;
         }
-        let (left, right) = (&tree.nodes[t.left as usize], &tree.nodes[t.right as usize]);
-        let shift = |child: &Node| {
-            let c = child.centre();
+        let (left, right) = (t.left as usize, t.right as usize);
+        let shift = |child: usize| {
+            let c = frame.centre(child);
             local_shifted(&local, [c[0] - t_centre[0], c[1] - t_centre[1], c[2] - t_centre[2]])
         };
         let (local_left, local_right) = (shift(left), shift(right));
-        let (out_left, out_right) = out.split_at_mut(left.count());
+        let (out_left, out_right) = out.split_at_mut(tree.nodes[left].count());
         if t.count() >= PARALLEL_MIN_PARTICLES {
             rayon::join(
                 || self.descend(t.left, &kept, local_left, out_left),
@@ -165,7 +181,8 @@ struct Sources {
 }
 
 impl Sources {
-    fn gather(tree: &Tree, ranges: &[(u32, u32)], group: &Node) -> Sources {
+    fn gather<F: Frame>(frame: &F, ranges: &[(u32, u32)], group: &Node) -> Sources {
+        let tree = frame.tree();
         let mut out = Sources { own_entry: vec![None; group.count()], ..Sources::default() };
         let own = group.start as usize..group.end as usize;
         for &(start, end) in ranges {
@@ -173,7 +190,7 @@ impl Sources {
                 if own.contains(&j) {
                     out.own_entry[j - own.start] = Some(out.x.len());
                 }
-                let p = tree.position[j];
+                let p = frame.position(j);
                 out.x.push(p[0]);
                 out.y.push(p[1]);
                 out.z.push(p[2]);
@@ -213,9 +230,21 @@ impl Sources {
 /// Gravity of every particle of the tree from all the others, in tree-slot order.
 pub fn tree_field_by_slot(tree: &Tree, theta: f64) -> Vec<([f64; 3], f64)> {
     let mut out = vec![([0.0; 3], 0.0); tree.len()];
-    let walk = Walk { tree, acceptance: (0.5 * theta).sin() };
-    walk.descend(0, &[0], [0.0; N_MOMENTS], &mut out);
+    field_on_targets(&Fitted(tree), theta, None, &mut out);
     out
+}
+
+/// Gravity on the slots marked in `targets` (all slots when None) from every
+/// particle of the tree as the frame places them, written to `out[slot]`
+/// (other entries are left as they are).
+pub fn field_on_targets<F: Frame>(
+    frame: &F,
+    theta: f64,
+    targets: Option<&ActiveMarks>,
+    out: &mut [([f64; 3], f64)],
+) {
+    let walk = Walk { frame, acceptance: (0.5 * theta).sin(), targets };
+    walk.descend(0, &[0], [0.0; N_MOMENTS], out);
 }
 
 /// Gravity of every particle from all the others by the tree, in the caller's order.

@@ -8,6 +8,7 @@
 pub mod eos;
 pub mod error;
 pub mod gravity;
+pub mod integrator;
 pub mod kernel;
 pub mod multipole;
 pub mod neighbours;
@@ -15,6 +16,7 @@ pub mod pair_sum;
 pub mod particles;
 pub mod render;
 pub mod sph;
+pub mod timestep;
 pub mod tree;
 
 pub use error::{EngineError, Result};

@@ -131,6 +131,7 @@ fn bad_input_is_an_error_naming_the_argument() {
     let pos = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
     let err = |e: engine::EngineError| match e {
         engine::EngineError::InvalidArgument { argument, .. } => argument,
+        other => panic!("unexpected error {other}"),
     };
     assert_eq!(err(PointMasses::new(&pos, &[1.0], &[0.1, 0.1]).err().unwrap()), "mass");
     assert_eq!(err(PointMasses::new(&pos, &[1.0, -1.0], &[0.1, 0.1]).err().unwrap()), "mass");

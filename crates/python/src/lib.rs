@@ -1,6 +1,7 @@
 //! PyO3 bindings of the protodisk engine: conversions at the boundary only.
 
 mod error;
+mod simulation;
 
 use engine::eos::{Cooling, Eos};
 use engine::gravity::{direct_field, tree_field, GravityField};
@@ -14,7 +15,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use error::{to_py_err, InvalidArgumentError};
+use error::{to_py_err, InvalidArgumentError, NumericalError};
 
 /// Views an (N, 3) C-contiguous float64 array as N vectors without copying.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; 3]]> {
@@ -297,6 +298,9 @@ fn default_thread_count() -> usize {
 #[pymodule]
 fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InvalidArgumentError", m.py().get_type::<InvalidArgumentError>())?;
+    m.add("NumericalError", m.py().get_type::<NumericalError>())?;
+    m.add_class::<simulation::Engine>()?;
+    m.add("MAX_RUNG_LIMIT", engine::integrator::MAX_RUNG_LIMIT)?;
     m.add("MULTIPOLE_ORDER", engine::multipole::ORDER)?;
     m.add("DEFAULT_THETA", engine::gravity::DEFAULT_THETA)?;
     m.add_function(wrap_pyfunction!(gravity_field, m)?)?;

@@ -12,9 +12,10 @@
 mod density;
 mod forces;
 mod neighbourhood;
+pub mod pairs;
 
 pub use density::Density;
-pub use forces::Forces;
+pub use forces::{balsara_factor, Forces};
 pub use neighbourhood::Neighbourhood;
 
 use crate::ensure_argument;

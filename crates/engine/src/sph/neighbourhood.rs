@@ -6,7 +6,7 @@ use crate::ensure_argument;
 use crate::error::Result;
 use crate::neighbours::{kth_neighbour_distance, mutual_ball};
 use crate::particles::PointMasses;
-use crate::tree::{Tree, DEFAULT_BUCKET_SIZE};
+use crate::tree::{Fitted, Tree, DEFAULT_BUCKET_SIZE};
 
 /// The tree over gas positions (softening plays no part in SPH).
 pub fn gas_tree(position: &[[f64; 3]], mass: &[f64]) -> Result<Tree> {
@@ -18,7 +18,7 @@ pub fn gas_tree(position: &[[f64; 3]], mass: &[f64]) -> Result<Tree> {
 pub fn smoothing_by_slot(tree: &Tree, n_neighbours: usize) -> Vec<f64> {
     (0..tree.len())
         .into_par_iter()
-        .map(|s| 0.5 * kth_neighbour_distance(tree, s, n_neighbours))
+        .map(|s| 0.5 * kth_neighbour_distance(&Fitted(tree), s, n_neighbours))
         .collect()
 }
 
@@ -77,7 +77,7 @@ impl Neighbourhood {
         let lists: Vec<Vec<u32>> = (0..tree.len())
             .into_par_iter()
             .map_init(Vec::new, |scratch, s| {
-                mutual_ball(&tree, s, &reach, &reach_max, scratch);
+                mutual_ball(&Fitted(&tree), s, &h, &reach_max, scratch);
                 scratch.clone()
             })
             .collect();

@@ -7,8 +7,13 @@
 //! order, so every node owns a contiguous range of slots; `order[slot]` is the
 //! caller's index of the particle in that slot.
 
+mod active;
 mod build;
+mod frame;
 mod properties;
+
+pub use active::ActiveMarks;
+pub use frame::{Drift, Drifted, Fitted, Frame};
 
 use crate::multipole::Moments;
 use crate::particles::PointMasses;
@@ -71,6 +76,10 @@ pub struct Tree {
     pub moments: Vec<Moments>,
     /// Node indices of the leaves, in slot order.
     pub leaves: Vec<u32>,
+    /// Parent of each node (the root's is 0, itself).
+    pub parent: Vec<u32>,
+    /// The leaf holding each slot.
+    pub leaf_of_slot: Vec<u32>,
     /// `order[slot]`: the caller's index of the particle stored in `slot`.
     pub order: Vec<u32>,
     pub position: Vec<[f64; 3]>,
@@ -86,6 +95,8 @@ impl Tree {
             nodes: order.nodes,
             moments: Vec::new(),
             leaves: Vec::new(),
+            parent: Vec::new(),
+            leaf_of_slot: Vec::new(),
             order: order.order,
             position: Vec::new(),
             mass: Vec::new(),
@@ -93,6 +104,16 @@ impl Tree {
         };
         tree.leaves =
             (0..tree.nodes.len() as u32).filter(|&i| tree.nodes[i as usize].is_leaf()).collect();
+        tree.parent = vec![0; tree.nodes.len()];
+        tree.leaf_of_slot = vec![0; tree.order.len()];
+        for (id, node) in tree.nodes.iter().enumerate() {
+            if node.is_leaf() {
+                tree.leaf_of_slot[node.start as usize..node.end as usize].fill(id as u32);
+            } else {
+                tree.parent[node.left as usize] = id as u32;
+                tree.parent[node.right as usize] = id as u32;
+            }
+        }
         tree.refit(particles);
         tree
     }
@@ -123,6 +144,16 @@ impl Tree {
             };
         }
         out
+    }
+
+    /// Node ids from the leaf holding `slot` up to the root.
+    pub fn ancestors(&self, slot: usize) -> impl Iterator<Item = usize> + '_ {
+        let mut next = Some(self.leaf_of_slot[slot] as usize);
+        std::iter::from_fn(move || {
+            let id = next?;
+            next = (id != 0).then(|| self.parent[id] as usize);
+            Some(id)
+        })
     }
 
     /// Takes new positions, masses and softenings of the same particles (in the

@@ -1,0 +1,368 @@
+//! Forces on the active particles of one sub-step: smoothing lengths,
+//! neighbours, density and the equation of state, hydro forces, tree gravity
+//! among the gas, and the direct pull between bodies and everything.
+//!
+//! Inactive particles enter as they are predicted for the time of the
+//! sub-step: positions on their drift lines, velocities extrapolated from
+//! the middle of their step with their latest acceleration, and their
+//! density, pressure and smoothing length from their latest evaluation.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{Motion, System};
+use crate::error::Result;
+use crate::gravity::field_on_targets;
+use crate::kernel::softened_pair;
+use crate::neighbours::{kth_neighbour_distance, mutual_ball};
+use crate::pair_sum::{PairSums, SourceSlice};
+use crate::sph::balsara_factor;
+use crate::sph::pairs::{density_at, force_on, GasView, PairState};
+use crate::timestep::rung_step;
+use crate::tree::{Drifted, Fitted, Frame};
+
+/// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
+macro_rules! with_frame {
+    ($system:expr, $t:expr, $fitted:expr, $frame:ident => $body:expr) => {
+        if $fitted {
+            let $frame = &Fitted(&$system.tree);
+            $body
+        } else {
+            let $frame = &Drifted {
+                tree: &$system.tree,
+                drift: &$system.drift,
+                time: $t,
+                reference_position: &$system.gas.position,
+                reference_time: &$system.gas.reference_time,
+                velocity: &$system.gas.velocity,
+            };
+            $body
+        }
+    };
+}
+
+/// The gas as the SPH sums see it at one time.
+struct Predicted<'a, F: Frame> {
+    frame: &'a F,
+    gas: &'a Motion,
+    h: &'a [f64],
+    base_step: f64,
+    time: f64,
+}
+
+impl<F: Frame> GasView for Predicted<'_, F> {
+    #[inline]
+    fn position(&self, s: usize) -> [f64; 3] {
+        self.frame.position(s)
+    }
+    #[inline]
+    fn velocity(&self, s: usize) -> [f64; 3] {
+        let g = self.gas;
+        let since_middle = self.time - g.kick_time[s] - 0.5 * rung_step(self.base_step, g.rung[s]);
+        let (v, a) = (g.velocity[s], g.acceleration[s]);
+        [v[0] + a[0] * since_middle, v[1] + a[1] * since_middle, v[2] + a[2] * since_middle]
+    }
+    #[inline]
+    fn mass(&self, s: usize) -> f64 {
+        self.gas.mass[s]
+    }
+    #[inline]
+    fn h(&self, s: usize) -> f64 {
+        self.h[s]
+    }
+}
+
+/// Results of the density phase for one active particle.
+struct DensityRow {
+    rho: f64,
+    div_v: f64,
+    curl_v: f64,
+    pressure: f64,
+    sound_speed: f64,
+    temperature: f64,
+    balsara: f64,
+}
+
+impl System {
+    fn predicted<'a, F: Frame>(&'a self, frame: &'a F, t: f64) -> Predicted<'a, F> {
+        Predicted {
+            frame,
+            gas: &self.gas,
+            h: &self.gas_fields.h,
+            base_step: self.numerics.base_step,
+            time: t,
+        }
+    }
+
+    /// Evaluates forces (and, for gas, h, density and the thermal state) of
+    /// the given gas slots and bodies at time `t` of the base step; `fitted`
+    /// when the tree was built at `t`.
+    pub(super) fn evaluate(
+        &mut self,
+        t: f64,
+        gas: &[u32],
+        bodies: &[usize],
+        fitted: bool,
+    ) -> Result<()> {
+        let body_positions: Vec<[f64; 3]> =
+            (0..self.bodies.len()).map(|k| self.bodies.position_at(k, t)).collect();
+        if !gas.is_empty() {
+            let start = Instant::now();
+            self.marks.mark(&self.tree, gas);
+            self.profile.tree_s += start.elapsed().as_secs_f64();
+            self.smoothing_phase(t, gas, fitted);
+            let neighbours = self.density_phase(t, gas, fitted, &body_positions);
+            self.force_phase(t, gas, fitted, &body_positions, &neighbours);
+            self.neighbours = neighbours;
+        }
+        if !bodies.is_empty() {
+            let start = Instant::now();
+            self.body_forces(t, bodies, fitted, &body_positions);
+            self.profile.gravity_s += start.elapsed().as_secs_f64();
+        }
+        self.profile.updates += (gas.len() + bodies.len()) as u64;
+        self.check_finite(t, gas, bodies)
+    }
+
+    /// h of the active gas: half the distance to the n-th nearest neighbour.
+    fn smoothing_phase(&mut self, t: f64, gas: &[u32], fitted: bool) {
+        let start = Instant::now();
+        let k = self.physics.sph.n_neighbours;
+        let h: Vec<f64> = with_frame!(self, t, fitted, frame => gas
+            .par_iter()
+            .map(|&s| 0.5 * kth_neighbour_distance(frame, s as usize, k))
+            .collect());
+        for (&s, h) in gas.iter().zip(h) {
+            self.gas_fields.h[s as usize] = h;
+            for id in self.tree.ancestors(s as usize) {
+                if self.reach_max[id] >= 2.0 * h {
+                    break;
+                }
+                self.reach_max[id] = 2.0 * h;
+            }
+        }
+        self.profile.neighbours_s += start.elapsed().as_secs_f64();
+    }
+
+    /// Neighbour lists, density, ∇·v, |∇×v|, the thermal state and the
+    /// Balsara factor of the active gas; returns the lists.
+    fn density_phase(
+        &mut self,
+        t: f64,
+        gas: &[u32],
+        fitted: bool,
+        body_positions: &[[f64; 3]],
+    ) -> Vec<Vec<u32>> {
+        let start = Instant::now();
+        let neighbours: Vec<Vec<u32>> = with_frame!(self, t, fitted, frame => gas
+            .par_iter()
+            .map(|&s| {
+                let mut list = Vec::new();
+                mutual_ball(frame, s as usize, &self.gas_fields.h, &self.reach_max, &mut list);
+                list
+            })
+            .collect());
+        self.profile.neighbours_s += start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
+        let physics = &self.physics;
+        let adiabatic = physics.eos.is_adiabatic();
+        let rows: Vec<DensityRow> = with_frame!(self, t, fitted, frame => {
+            let view = self.predicted(frame, t);
+            gas.par_iter()
+                .zip(&neighbours)
+                .map(|(&s, list)| {
+                    let s = s as usize;
+                    let [rho, div_v, curl_v] = density_at(&view, s, list);
+                    let x = frame.position(s);
+                    let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+                    let thermal = if adiabatic {
+                        let since_middle = t
+                            - self.gas.kick_time[s]
+                            - 0.5 * rung_step(self.numerics.base_step, self.gas.rung[s]);
+                        (self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * since_middle).max(0.0)
+                    } else {
+                        self.gas_fields.thermal[s]
+                    };
+                    let state = physics.eos.state(relative, rho, thermal, physics.kelvin_per_c2);
+                    let h = self.gas_fields.h[s];
+                    DensityRow {
+                        rho,
+                        div_v,
+                        curl_v,
+                        pressure: state.pressure,
+                        sound_speed: state.sound_speed,
+                        temperature: state.temperature,
+                        balsara: balsara_factor(&physics.sph, div_v, curl_v, state.sound_speed, h),
+                    }
+                })
+                .collect()
+        });
+        let f = &mut self.gas_fields;
+        for (&s, row) in gas.iter().zip(rows) {
+            let s = s as usize;
+            f.rho[s] = row.rho;
+            f.div_v[s] = row.div_v;
+            f.curl_v[s] = row.curl_v;
+            f.pressure[s] = row.pressure;
+            f.sound_speed[s] = row.sound_speed;
+            f.temperature[s] = row.temperature;
+            f.balsara[s] = row.balsara;
+        }
+        self.profile.hydro_s += start.elapsed().as_secs_f64();
+        neighbours
+    }
+
+    /// Pull of the bodies (at `body_positions`) on a gas particle at `x` with softening `eps`.
+    fn pull_of_bodies(
+        &self,
+        x: [f64; 3],
+        eps: f64,
+        body_positions: &[[f64; 3]],
+    ) -> ([f64; 3], f64) {
+        let mut acc = [0.0; 3];
+        let mut potential = 0.0;
+        for (k, xb) in body_positions.iter().enumerate() {
+            let pair_eps = self.pair_softening_with_body(k, eps);
+            let d = [x[0] - xb[0], x[1] - xb[1], x[2] - xb[2]];
+            let (factor, phi) = softened_pair(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], pair_eps);
+            let m = self.bodies.mass[k];
+            for c in 0..3 {
+                acc[c] -= m * factor * d[c];
+            }
+            potential += m * phi;
+        }
+        (acc, potential)
+    }
+
+    /// Softening of a pair of body `k` and a particle of softening `eps`:
+    /// the star's own length for the star (SPEC §3), the mean otherwise.
+    #[inline]
+    fn pair_softening_with_body(&self, k: usize, eps: f64) -> f64 {
+        if self.has_star && k == 0 {
+            self.bodies.softening[0]
+        } else {
+            0.5 * (eps + self.bodies.softening[k])
+        }
+    }
+
+    /// Hydro forces, du/dt and μ_max of the active gas, with gravity.
+    fn force_phase(
+        &mut self,
+        t: f64,
+        gas: &[u32],
+        fitted: bool,
+        body_positions: &[[f64; 3]],
+        neighbours: &[Vec<u32>],
+    ) {
+        let start = Instant::now();
+        let mut tree_field = std::mem::take(&mut self.gravity_out);
+        if self.physics.self_gravity {
+            let theta = self.numerics.theta;
+            let marks = &self.marks;
+            with_frame!(self, t, fitted, frame => field_on_targets(frame, theta, Some(marks), &mut tree_field));
+        }
+        let pulls: Vec<([f64; 3], f64)> = with_frame!(self, t, fitted, frame => gas
+            .par_iter()
+            .map(|&s| self.pull_of_bodies(frame.position(s as usize), self.gas.softening[s as usize], body_positions))
+            .collect());
+        self.profile.gravity_s += start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let adiabatic = self.physics.eos.is_adiabatic();
+        let f = &self.gas_fields;
+        let state = PairState {
+            rho: &f.rho,
+            pressure: &f.pressure,
+            sound_speed: &f.sound_speed,
+            balsara: &f.balsara,
+        };
+        let sph = &self.physics.sph;
+        let rows: Vec<([f64; 3], f64, f64)> = with_frame!(self, t, fitted, frame => {
+            let view = self.predicted(frame, t);
+            gas.par_iter()
+                .zip(neighbours)
+                .map(|(&s, list)| force_on(&view, s as usize, list, state, sph, adiabatic))
+                .collect()
+        });
+        for (k, &s) in gas.iter().enumerate() {
+            let s = s as usize;
+            let (hydro_acc, du_dt, mu_max) = rows[k];
+            let (body_acc, body_potential) = pulls[k];
+            let (tree_acc, tree_potential) =
+                if self.physics.self_gravity { tree_field[s] } else { ([0.0; 3], 0.0) };
+            let mut acc = [0.0; 3];
+            for c in 0..3 {
+                acc[c] = hydro_acc[c] + tree_acc[c] + body_acc[c];
+            }
+            if self.physics.two_d {
+                acc[2] = 0.0;
+            }
+            self.gas.acceleration[s] = acc;
+            self.gas.potential[s] = tree_potential + body_potential;
+            self.gas_fields.du_dt[s] = du_dt;
+            self.gas_fields.mu_max[s] = mu_max;
+        }
+        self.gravity_out = tree_field;
+        self.profile.hydro_s += start.elapsed().as_secs_f64();
+    }
+
+    /// Gravity on the active bodies from all gas (at its predicted positions)
+    /// and the other bodies, by direct summation.
+    fn body_forces(&mut self, t: f64, bodies: &[usize], fitted: bool, body_positions: &[[f64; 3]]) {
+        let n = self.gas.len();
+        let positions: Vec<[f64; 3]> =
+            with_frame!(self, t, fitted, frame => (0..n).map(|s| frame.position(s)).collect());
+        let column = |c: usize| positions.iter().map(|x| x[c]).collect::<Vec<f64>>();
+        let (x, y, z) = (column(0), column(1), column(2));
+        let star_softening = vec![self.bodies.softening.first().copied().unwrap_or(0.0); n];
+        let results: Vec<([f64; 3], f64)> = bodies
+            .par_iter()
+            .map(|&k| {
+                let xk = body_positions[k];
+                let eps = self.bodies.softening[k];
+                let is_star = self.has_star && k == 0;
+                let softening = if is_star { &star_softening } else { &self.gas.softening };
+                let mut lanes = PairSums::default();
+                let sources = SourceSlice { x: &x, y: &y, z: &z, mass: &self.gas.mass, softening };
+                lanes.add(xk, eps, sources);
+                let (mut acc, mut potential) = lanes.total();
+                for (j, xj) in body_positions.iter().enumerate() {
+                    if j == k {
+                        continue;
+                    }
+                    let pair_eps =
+                        if is_star { eps } else { self.pair_softening_with_body(j, eps) };
+                    let d = [xk[0] - xj[0], xk[1] - xj[1], xk[2] - xj[2]];
+                    let (factor, phi) =
+                        softened_pair(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], pair_eps);
+                    let m = self.bodies.mass[j];
+                    for c in 0..3 {
+                        acc[c] -= m * factor * d[c];
+                    }
+                    potential += m * phi;
+                }
+                (acc, potential)
+            })
+            .collect();
+        for (&k, (mut acc, potential)) in bodies.iter().zip(results) {
+            if self.physics.two_d {
+                acc[2] = 0.0;
+            }
+            self.bodies.acceleration[k] = acc;
+            self.bodies.potential[k] = potential;
+        }
+    }
+
+    /// Deepest rung among the neighbours of each of the given gas slots
+    /// (their lists from the latest evaluation of the same slots).
+    pub(super) fn neighbour_rung_max(&self, gas: &[u32]) -> Vec<u8> {
+        if self.neighbours.len() != gas.len() {
+            return vec![0; gas.len()];
+        }
+        self.neighbours
+            .iter()
+            .map(|list| list.iter().map(|&b| self.gas.rung[b as usize]).max().unwrap_or(0))
+            .collect()
+    }
+}

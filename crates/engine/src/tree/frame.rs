@@ -1,0 +1,248 @@
+//! The tree at a later moment than its fit, without touching every node.
+//!
+//! Between two rebuilds particles move on straight lines between their kicks
+//! (kick–drift–kick), so each cell's centre of mass moves with the cell's
+//! mean velocity, exactly, as long as that velocity is updated whenever one
+//! of its particles is kicked (`Drift::kick`, along the path to the root:
+//! O(depth) per kicked particle). The spread of velocities about that mean,
+//! bounded per cell, bounds how far the cell's particles can have moved
+//! relative to its centre of mass, so boxes and radii grow by
+//! `spread · (t − t_fit)` and every search stays conservative. Multipole
+//! moments beyond the monopole keep their shape from the fit (as in GADGET-4
+//! between tree constructions); the tree is rebuilt when many particles are
+//! active, which bounds that error.
+//!
+//! A `Frame` is one view of the tree at one time: the tree as fitted
+//! (`Fitted`) or drifted (`Drifted`). Gravity and neighbour searches take a
+//! frame, so the same walks serve full evaluations and block sub-steps.
+
+use super::{Node, Tree};
+
+/// Positions of the tree's particles and the geometry of its cells at one time.
+pub trait Frame: Sync {
+    /// The tree being viewed.
+    fn tree(&self) -> &Tree;
+
+    /// Position of the particle in `slot` (AU).
+    fn position(&self, slot: usize) -> [f64; 3];
+
+    /// Rigid displacement of node `id` since the fit (its centre of mass's).
+    fn shift(&self, id: usize) -> [f64; 3];
+
+    /// How much the node's extents may have grown since the fit (AU).
+    fn growth(&self, id: usize) -> f64;
+
+    /// Centre of mass of node `id` (AU).
+    #[inline]
+    fn com(&self, id: usize) -> [f64; 3] {
+        add(self.tree().nodes[id].com, self.shift(id))
+    }
+
+    /// Centre of the node's box, where its local expansion is taken (AU).
+    #[inline]
+    fn centre(&self, id: usize) -> [f64; 3] {
+        add(self.tree().nodes[id].centre(), self.shift(id))
+    }
+
+    /// Upper bound on any particle's distance from the centre of mass (AU).
+    #[inline]
+    fn b_max(&self, id: usize) -> f64 {
+        self.tree().nodes[id].b_max + self.growth(id)
+    }
+
+    /// Upper bound on any particle's distance from the box centre (AU).
+    #[inline]
+    fn radius(&self, id: usize) -> f64 {
+        self.tree().nodes[id].radius + self.growth(id)
+    }
+
+    /// Squared distance from `x` to a box that holds all of the node's particles (0 inside).
+    #[inline]
+    fn box_distance2(&self, x: [f64; 3], id: usize) -> f64 {
+        let node: &Node = &self.tree().nodes[id];
+        let (shift, growth) = (self.shift(id), self.growth(id));
+        let mut sum = 0.0;
+        for a in 0..3 {
+            let lo = node.lo[a] + shift[a] - growth;
+            let hi = node.hi[a] + shift[a] + growth;
+            let d = (lo - x[a]).max(x[a] - hi).max(0.0);
+            sum += d * d;
+        }
+        sum
+    }
+}
+
+#[inline]
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// The tree exactly as fitted.
+pub struct Fitted<'t>(pub &'t Tree);
+
+impl Frame for Fitted<'_> {
+    #[inline]
+    fn tree(&self) -> &Tree {
+        self.0
+    }
+    #[inline]
+    fn position(&self, slot: usize) -> [f64; 3] {
+        self.0.position[slot]
+    }
+    #[inline]
+    fn shift(&self, _id: usize) -> [f64; 3] {
+        [0.0; 3]
+    }
+    #[inline]
+    fn growth(&self, _id: usize) -> f64 {
+        0.0
+    }
+    #[inline]
+    fn com(&self, id: usize) -> [f64; 3] {
+        self.0.nodes[id].com
+    }
+    #[inline]
+    fn centre(&self, id: usize) -> [f64; 3] {
+        self.0.nodes[id].centre()
+    }
+    #[inline]
+    fn b_max(&self, id: usize) -> f64 {
+        self.0.nodes[id].b_max
+    }
+    #[inline]
+    fn radius(&self, id: usize) -> f64 {
+        self.0.nodes[id].radius
+    }
+}
+
+/// How the cells of a fitted tree move: per node the mean velocity, the
+/// displacement its kicks have added, and a bound on the velocity spread.
+#[derive(Clone, Debug)]
+pub struct Drift {
+    /// Time of the fit (code units).
+    pub fit_time: f64,
+    /// Mass-weighted mean velocity of each node (AU per code time).
+    pub velocity: Vec<[f64; 3]>,
+    /// Displacement of the centre of mass added by kicks since the fit (AU),
+    /// beyond `velocity · (t − fit_time)`.
+    pub offset: Vec<[f64; 3]>,
+    /// Upper bound on |v_i − velocity| over the node's particles, ever since the fit.
+    pub spread: Vec<f64>,
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn difference(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+impl Drift {
+    /// Motion of every node of `tree` fitted at `fit_time`, from the particles'
+    /// velocities (slot order).
+    pub fn fit(tree: &Tree, velocity_by_slot: &[[f64; 3]], fit_time: f64) -> Drift {
+        let n_nodes = tree.nodes.len();
+        let mut drift = Drift {
+            fit_time,
+            velocity: vec![[0.0; 3]; n_nodes],
+            offset: vec![[0.0; 3]; n_nodes],
+            spread: vec![0.0; n_nodes],
+        };
+        for id in (0..n_nodes).rev() {
+            let node = &tree.nodes[id];
+            if node.is_leaf() {
+                let slots = node.start as usize..node.end as usize;
+                let mut momentum = [0.0; 3];
+                for s in slots.clone() {
+                    for a in 0..3 {
+                        momentum[a] += tree.mass[s] * velocity_by_slot[s][a];
+                    }
+                }
+                let first = velocity_by_slot.get(node.start as usize).copied().unwrap_or([0.0; 3]);
+                let mean = mean_velocity(momentum, node.mass, first);
+                drift.velocity[id] = mean;
+                drift.spread[id] =
+                    slots.map(|s| norm(difference(velocity_by_slot[s], mean))).fold(0.0, f64::max);
+            } else {
+                let (l, r) = (node.left as usize, node.right as usize);
+                let (ml, mr) = (tree.nodes[l].mass, tree.nodes[r].mass);
+                let (vl, vr) = (drift.velocity[l], drift.velocity[r]);
+                let momentum =
+                    [ml * vl[0] + mr * vr[0], ml * vl[1] + mr * vr[1], ml * vl[2] + mr * vr[2]];
+                let mean = mean_velocity(momentum, node.mass, vl);
+                drift.velocity[id] = mean;
+                drift.spread[id] = (drift.spread[l] + norm(difference(vl, mean)))
+                    .max(drift.spread[r] + norm(difference(vr, mean)));
+            }
+        }
+        drift
+    }
+
+    /// Records a kick `dv` (AU per code time) of the particle in `slot` at
+    /// time `t_kick`, whose velocity is now `v_new`: every node above it
+    /// changes its mean velocity, keeps its centre of mass where it is at
+    /// `t_kick`, and widens its spread bound if needed.
+    pub fn kick(&mut self, tree: &Tree, slot: usize, dv: [f64; 3], v_new: [f64; 3], t_kick: f64) {
+        let m = tree.mass[slot];
+        let elapsed = t_kick - self.fit_time;
+        for id in tree.ancestors(slot) {
+            let node_mass = tree.nodes[id].mass;
+            if node_mass > 0.0 {
+                let w = m / node_mass;
+                let change = [w * dv[0], w * dv[1], w * dv[2]];
+                for a in 0..3 {
+                    self.velocity[id][a] += change[a];
+                    self.offset[id][a] -= change[a] * elapsed;
+                }
+                let own = norm(difference(v_new, self.velocity[id]));
+                self.spread[id] = (self.spread[id] + norm(change)).max(own);
+            }
+        }
+    }
+}
+
+/// Momentum / mass, or `fallback` for a massless cell.
+fn mean_velocity(momentum: [f64; 3], mass: f64, fallback: [f64; 3]) -> [f64; 3] {
+    if mass > 0.0 {
+        [momentum[0] / mass, momentum[1] / mass, momentum[2] / mass]
+    } else {
+        fallback
+    }
+}
+
+/// The tree at time `time`: particles on straight lines from their reference
+/// positions, cells moved by a `Drift`.
+pub struct Drifted<'a> {
+    pub tree: &'a Tree,
+    pub drift: &'a Drift,
+    pub time: f64,
+    /// Particles' positions at their reference times (slot order, AU).
+    pub reference_position: &'a [[f64; 3]],
+    pub reference_time: &'a [f64],
+    /// Particles' current velocities (slot order).
+    pub velocity: &'a [[f64; 3]],
+}
+
+impl Frame for Drifted<'_> {
+    #[inline]
+    fn tree(&self) -> &Tree {
+        self.tree
+    }
+    #[inline]
+    fn position(&self, slot: usize) -> [f64; 3] {
+        let dt = self.time - self.reference_time[slot];
+        let (x, v) = (self.reference_position[slot], self.velocity[slot]);
+        [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
+    }
+    #[inline]
+    fn shift(&self, id: usize) -> [f64; 3] {
+        let dt = self.time - self.drift.fit_time;
+        let (v, o) = (self.drift.velocity[id], self.drift.offset[id]);
+        [v[0] * dt + o[0], v[1] * dt + o[1], v[2] * dt + o[2]]
+    }
+    #[inline]
+    fn growth(&self, id: usize) -> f64 {
+        self.drift.spread[id] * (self.time - self.drift.fit_time)
+    }
+}

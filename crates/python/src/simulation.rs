@@ -1,0 +1,275 @@
+//! The engine's simulation state as a Python object: arrays in and out as
+//! numpy, parameters as dicts, one base step per call with the GIL released.
+
+use engine::eos::Cooling;
+use engine::integrator::{Diagnostics, GasFields, Motion, Numerics, Physics, System};
+use engine::sph::SphParams;
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::error::{to_py_err, InvalidArgumentError};
+use crate::{as_points, as_values, equation_of_state, with_threads};
+
+fn item<'py>(dict: &Bound<'py, PyDict>, family: &str, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    dict.get_item(key)?
+        .ok_or_else(|| InvalidArgumentError::new_err(format!("{family}: missing array {key:?}")))
+}
+
+fn vectors(dict: &Bound<'_, PyDict>, family: &str, key: &str) -> PyResult<Vec<[f64; 3]>> {
+    let array: PyReadonlyArray2<f64> = item(dict, family, key)?.extract()?;
+    Ok(as_points(&array, key)?.to_vec())
+}
+
+fn values(dict: &Bound<'_, PyDict>, family: &str, key: &str) -> PyResult<Vec<f64>> {
+    let array: PyReadonlyArray1<f64> = item(dict, family, key)?.extract()?;
+    Ok(as_values(&array, key)?.to_vec())
+}
+
+fn motion(dict: &Bound<'_, PyDict>, family: &str, full: bool) -> PyResult<Motion> {
+    let id: Vec<i64> =
+        item(dict, family, "id")?.extract::<PyReadonlyArray1<i64>>()?.as_slice()?.to_vec();
+    let mut m = Motion::new(
+        id,
+        values(dict, family, "mass")?,
+        values(dict, family, "softening")?,
+        vectors(dict, family, "pos")?,
+        vectors(dict, family, "vel")?,
+    );
+    if full {
+        m.acceleration = vectors(dict, family, "acc")?;
+        m.potential = values(dict, family, "potential")?;
+        m.rung =
+            item(dict, family, "rung")?.extract::<PyReadonlyArray1<u8>>()?.as_slice()?.to_vec();
+    }
+    Ok(m)
+}
+
+fn get<'py, T: FromPyObjectOwned<'py>>(dict: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
+    item(dict, "parameters", key)?
+        .extract()
+        .map_err(|e| InvalidArgumentError::new_err(format!("{key}: {}", Into::<PyErr>::into(e))))
+}
+
+fn physics(dict: &Bound<'_, PyDict>) -> PyResult<Physics> {
+    let eos = equation_of_state(
+        &get::<String>(dict, "eos")?,
+        get(dict, "profile_radius")?,
+        get(dict, "profile_temperature")?,
+        [0.0; 3],
+        get(dict, "gamma")?,
+        get(dict, "temperature_max")?,
+    )?;
+    let cooling = match get::<String>(dict, "cooling")?.as_str() {
+        "none" => Cooling::None,
+        "constant" => Cooling::Constant { time: get(dict, "cooling_time")? },
+        "beta" => Cooling::Beta {
+            beta: get(dict, "cooling_beta")?,
+            star_mass: get(dict, "star_mass")?,
+            centre: [0.0; 3],
+        },
+        other => {
+            return Err(InvalidArgumentError::new_err(format!(
+                "cooling: unknown cooling {other:?} (expected none, constant or beta)"
+            )))
+        }
+    };
+    let cooling_floor = if get::<bool>(dict, "cooling_floor")? {
+        Some((get(dict, "profile_radius")?, get(dict, "profile_temperature")?))
+    } else {
+        None
+    };
+    Ok(Physics {
+        self_gravity: get(dict, "self_gravity")?,
+        two_d: get(dict, "two_d")?,
+        eos,
+        cooling,
+        cooling_floor,
+        kelvin_per_c2: get(dict, "kelvin_per_c2")?,
+        sph: SphParams {
+            n_neighbours: get(dict, "n_neighbours")?,
+            alpha: get(dict, "alpha")?,
+            beta: get(dict, "beta")?,
+            eta: get(dict, "viscosity_eta")?,
+            balsara: get(dict, "balsara")?,
+            two_d: get(dict, "two_d")?,
+        },
+    })
+}
+
+fn numerics(dict: &Bound<'_, PyDict>) -> PyResult<Numerics> {
+    Ok(Numerics {
+        theta: get(dict, "theta")?,
+        eta: get(dict, "eta")?,
+        eta_courant: get(dict, "eta_courant")?,
+        base_step: get(dict, "base_step")?,
+        max_rung: get(dict, "max_rung")?,
+        rebuild_fraction: get(dict, "rebuild_fraction")?,
+    })
+}
+
+/// One family's arrays as a dict of numpy arrays.
+fn motion_dict<'py>(py: Python<'py>, m: &Motion) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let n = m.len();
+    let rows = |v: &[[f64; 3]]| -> PyResult<_> {
+        let flat: Vec<f64> = v.iter().flatten().copied().collect();
+        flat.into_pyarray(py).reshape([n, 3])
+    };
+    out.set_item("id", m.id.clone().into_pyarray(py))?;
+    out.set_item("mass", m.mass.clone().into_pyarray(py))?;
+    out.set_item("softening", m.softening.clone().into_pyarray(py))?;
+    out.set_item("pos", rows(&m.position)?)?;
+    out.set_item("vel", rows(&m.velocity)?)?;
+    out.set_item("acc", rows(&m.acceleration)?)?;
+    out.set_item("potential", m.potential.clone().into_pyarray(py))?;
+    out.set_item("rung", m.rung.clone().into_pyarray(py))?;
+    Ok(out)
+}
+
+fn diagnostics_dict<'py>(py: Python<'py>, d: &Diagnostics) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("time", d.time)?;
+    out.set_item("kinetic", d.kinetic)?;
+    out.set_item("potential", d.potential)?;
+    out.set_item("thermal", d.thermal)?;
+    out.set_item("momentum", d.momentum.to_vec())?;
+    out.set_item("angular_momentum", d.angular_momentum.to_vec())?;
+    out.set_item("rung_counts", d.rung_counts.clone())?;
+    let p = &d.profile;
+    out.set_item("gravity_s", p.gravity_s)?;
+    out.set_item("neighbours_s", p.neighbours_s)?;
+    out.set_item("hydro_s", p.hydro_s)?;
+    out.set_item("tree_s", p.tree_s)?;
+    out.set_item("bookkeeping_s", p.bookkeeping_s)?;
+    out.set_item("updates", p.updates)?;
+    out.set_item("sub_steps", p.sub_steps)?;
+    out.set_item("rebuilds", p.rebuilds)?;
+    out.set_item("clamped", p.clamped)?;
+    out.set_item("wall_s", d.wall_s)?;
+    Ok(out)
+}
+
+/// The state of a simulation, owned by the engine between calls.
+#[pyclass(module = "protodisk._engine")]
+pub struct Engine {
+    system: System,
+    threads: Option<usize>,
+}
+
+#[pymethods]
+impl Engine {
+    /// A new system from gas and bodies (dicts of arrays: id, mass, softening,
+    /// pos, vel; gas adds thermal): forces and rungs are evaluated now.
+    #[staticmethod]
+    #[pyo3(signature = (gas, bodies, has_star, physics, numerics, time, threads=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn create(
+        py: Python<'_>,
+        gas: &Bound<'_, PyDict>,
+        bodies: &Bound<'_, PyDict>,
+        has_star: bool,
+        physics: &Bound<'_, PyDict>,
+        numerics: &Bound<'_, PyDict>,
+        time: f64,
+        threads: Option<usize>,
+    ) -> PyResult<Engine> {
+        let (gas_motion, thermal) = (motion(gas, "gas", false)?, values(gas, "gas", "thermal")?);
+        let bodies = motion(bodies, "bodies", false)?;
+        let (physics, numerics) = (self::physics(physics)?, self::numerics(numerics)?);
+        let system = py
+            .detach(|| {
+                with_threads(threads, || {
+                    System::new(gas_motion, thermal, bodies, has_star, physics, numerics, time)
+                })
+            })?
+            .map_err(to_py_err)?;
+        Ok(Engine { system, threads })
+    }
+
+    /// A system from a synchronised state (as `state()` gives it), unchanged.
+    #[staticmethod]
+    #[pyo3(signature = (gas, bodies, has_star, physics, numerics, time, base_steps, threads=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn restore(
+        gas: &Bound<'_, PyDict>,
+        bodies: &Bound<'_, PyDict>,
+        has_star: bool,
+        physics: &Bound<'_, PyDict>,
+        numerics: &Bound<'_, PyDict>,
+        time: f64,
+        base_steps: u64,
+        threads: Option<usize>,
+    ) -> PyResult<Engine> {
+        let mut fields = GasFields::default();
+        for (name, column) in fields.columns_mut() {
+            *column = values(gas, "gas", name)?;
+        }
+        let system = System::restore(
+            motion(gas, "gas", true)?,
+            fields,
+            motion(bodies, "bodies", true)?,
+            has_star,
+            self::physics(physics)?,
+            self::numerics(numerics)?,
+            time,
+            base_steps,
+        )
+        .map_err(to_py_err)?;
+        Ok(Engine { system, threads })
+    }
+
+    /// Advances one base step; returns its diagnostics.
+    fn advance<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let system = &mut self.system;
+        let diagnostics =
+            py.detach(|| with_threads(self.threads, || system.advance()))?.map_err(to_py_err)?;
+        diagnostics_dict(py, &diagnostics)
+    }
+
+    /// Every array of the state: {"gas": {...}, "bodies": {...}}, gas in storage order.
+    fn state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let gas = motion_dict(py, &self.system.gas)?;
+        for (name, column) in self.system.gas_fields.columns_mut() {
+            gas.set_item(name, column.clone().into_pyarray(py))?;
+        }
+        let out = PyDict::new(py);
+        out.set_item("gas", gas)?;
+        out.set_item("bodies", motion_dict(py, &self.system.bodies)?)?;
+        Ok(out)
+    }
+
+    /// Simulated time (code units).
+    #[getter]
+    fn time(&self) -> f64 {
+        self.system.time
+    }
+
+    /// Base steps done since the start of the run.
+    #[getter]
+    fn base_steps(&self) -> u64 {
+        self.system.base_steps
+    }
+
+    /// Starts recording every rung assignment (see `rung_log`).
+    fn record_rungs(&mut self) {
+        self.system.record_rungs();
+    }
+
+    /// Recorded rung assignments as columns: tick, base_step, id, old, new, limit.
+    fn rung_log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let log = self.system.rung_log.clone().unwrap_or_default();
+        let out = PyDict::new(py);
+        let column =
+            |f: &dyn Fn(&engine::integrator::RungChange) -> f64| -> Bound<'py, PyArray1<f64>> {
+                log.iter().map(f).collect::<Vec<f64>>().into_pyarray(py)
+            };
+        out.set_item("tick", column(&|c| c.tick as f64))?;
+        out.set_item("base_step", column(&|c| c.base_step as f64))?;
+        out.set_item("id", column(&|c| c.id as f64))?;
+        out.set_item("old", column(&|c| c.old as f64))?;
+        out.set_item("new", column(&|c| c.new as f64))?;
+        out.set_item("limit", column(&|c| c.limit))?;
+        Ok(out)
+    }
+}

@@ -1,0 +1,79 @@
+"""Progress of a run on the terminal: simulated years, rate, ETA, rungs."""
+
+from __future__ import annotations
+
+import time
+from types import TracebackType
+from typing import TYPE_CHECKING
+
+from rich.console import Console
+from rich.live import Live
+from rich.text import Text
+
+if TYPE_CHECKING:
+    from protodisk.simulation import Simulation
+
+
+def rung_summary(counts: list[int]) -> str:
+    """Particles per occupied rung, e.g. ``r4:1200 r5:800``."""
+    return " ".join(f"r{r}:{n}" for r, n in enumerate(counts) if n)
+
+
+def format_duration(seconds: float) -> str:
+    """A wall-clock duration as h:mm:ss."""
+    if seconds != seconds or seconds == float("inf"):
+        return "?"
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class RunProgress:
+    """A live status line while a run advances (nothing when disabled)."""
+
+    def __init__(
+        self, enabled: bool, simulation: Simulation, t_end_years: float, total_steps: int
+    ) -> None:
+        self.enabled = enabled and total_steps > 0
+        self.simulation = simulation
+        self.t_end_years = t_end_years
+        self.start_years = simulation.time_years
+        self.start = time.monotonic()
+        self.console = Console(stderr=True)
+        self.live: Live | None = None
+        self.last: dict | None = None
+
+    def __enter__(self) -> RunProgress:
+        if self.enabled:
+            self.live = Live(self._line(), console=self.console, refresh_per_second=2)
+            self.live.__enter__()
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        if self.live is not None:
+            self.live.update(self._line())
+            self.live.__exit__(kind, error, traceback)
+
+    def update(self, diagnostics: dict) -> None:
+        """Takes the diagnostics of the base step just done."""
+        self.last = diagnostics
+        if self.live is not None:
+            self.live.update(self._line())
+
+    def _line(self) -> Text:
+        now_years = self.simulation.time_years
+        done = now_years - self.start_years
+        remaining = max(0.0, self.t_end_years - now_years)
+        wall = time.monotonic() - self.start
+        rate = 3600.0 * done / wall if wall > 0 and done > 0 else 0.0
+        eta = remaining / rate * 3600.0 if rate > 0 else float("inf")
+        rungs = rung_summary(self.last["rung_counts"]) if self.last else ""
+        text = (
+            f"t = {now_years:8.2f} yr  remaining {remaining:8.2f} yr  "
+            f"{rate:9.1f} yr/h  ETA {format_duration(eta)}  rungs {rungs}"
+        )
+        return Text(text)
