@@ -17,7 +17,7 @@ $(STAMP): $(BIN)/python pyproject.toml Cargo.toml $(shell find crates python -na
 install: $(STAMP)
 
 demo: install
-	$(BIN)/python -m protodisk.demo
+	$(BIN)/protodisk run
 
 lint: install
 	cargo fmt --all -- --check

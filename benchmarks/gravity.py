@@ -20,7 +20,8 @@ import time
 import numpy as np
 
 from protodisk import gravity
-from protodisk.demo import relative_errors, standard_disk
+from protodisk.gravity import relative_errors
+from protodisk.gravity import standard_disk_point_masses as standard_disk
 
 
 def timed(function, *args, **kwargs):

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from protodisk import sph
-from protodisk.demo import standard_disk
+from protodisk.gravity import standard_disk_point_masses as standard_disk
 
 
 def kernel(q: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -63,7 +63,7 @@ def test_bad_run_files_fail_with_one_paragraph_naming_the_field(tmp_path, edit, 
 def test_missing_run_file_and_unlanded_commands(tmp_path):
     out = protodisk("init", "nowhere.toml", cwd=tmp_path)
     assert out.returncode == 1 and "nowhere.toml: no such run file" in out.stderr
-    out = protodisk("run", cwd=tmp_path)
+    out = protodisk("view", "somewhere", cwd=tmp_path)
     assert out.returncode == 2 and "not available yet" in out.stderr
 
 

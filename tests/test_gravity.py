@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import relative_errors
 from protodisk import InvalidArgumentError, gravity
+from protodisk.gravity import relative_errors
 
 
 def test_tree_accuracy_on_the_disk(disk_10k):

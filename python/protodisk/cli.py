@@ -6,14 +6,24 @@ import argparse
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from protodisk.simulation import Simulation
 
 #: Subcommands that exist in the command line but whose work has not landed.
 NOT_YET = {
-    "run": "the simulation (time integration, snapshots, checkpoints)",
-    "resume": "the simulation (time integration, snapshots, checkpoints)",
     "view": "the browser viewer",
     "sweep": "parameter suites on Dask",
 }
+
+#: The built-in default run: the standard migration case at reduced resolution.
+DEFAULT_PARTICLES = 20_000
+#: Ten base steps of 16 code units: about 25 years, two orbits of the planet.
+DEFAULT_END_YEARS = 10 * 16.0 / (2.0 * 3.141592653589793)
+DEFAULT_RUN_DIR = "protodisk-default-run"
+#: Exit status after Ctrl-C (128 + SIGINT).
+INTERRUPTED = 130
 
 
 def _init(args: argparse.Namespace) -> None:
@@ -27,14 +37,7 @@ def _init(args: argparse.Namespace) -> None:
         return
     run = RunFile.load(args.config)
     choice = run.initial_conditions
-    snapshot = ic.disk(
-        run.star,
-        run.disk,
-        run.planets,
-        n_particles=choice.n_particles,
-        seed=choice.seed,
-        toomre_q_min=choice.toomre_q_min,
-    )
+    snapshot = ic.from_run_file(run)
     snapshot.save(args.output)
     meta = snapshot.metadata
     q_planets = ", ".join(f"{q:.2f}" for q in meta["toomre_q_planets"]) or "none"
@@ -44,6 +47,97 @@ def _init(args: argparse.Namespace) -> None:
         f"{len(run.planets)} planet(s); Toomre Q {meta['toomre_q_outer_edge']:.2f} at R_out, "
         f"at the planets: {q_planets}."
     )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from protodisk import Simulation, ic
+    from protodisk.config import RunFile
+
+    if args.config is None:
+        run = RunFile.model_validate(
+            {
+                "initial_conditions": {"n_particles": DEFAULT_PARTICLES},
+                "t_end_years": DEFAULT_END_YEARS,
+                "output": {"run_dir": DEFAULT_RUN_DIR},
+            }
+        )
+        what, overwrite = "the built-in default (standard migration case)", True
+    else:
+        run = RunFile.load(args.config)
+        what, overwrite = str(args.config), args.overwrite
+    updates: dict = {}
+    if args.particles is not None:
+        updates["initial_conditions"] = run.initial_conditions.model_copy(
+            update={"n_particles": args.particles}
+        )
+    if args.t_end_years is not None:
+        updates["t_end_years"] = args.t_end_years
+    if args.run_dir is not None:
+        updates["output"] = run.output.model_copy(update={"run_dir": str(args.run_dir)})
+    run = RunFile.model_validate(run.model_dump() | updates)
+    snapshot = _load_any(args.initial) if args.initial else ic.from_run_file(run)
+    simulation = Simulation(
+        snapshot, run.simulation_config(), threads=args.threads, overwrite=overwrite
+    )
+    if args.config is not None:
+        (simulation.run_dir / "run.toml").write_text(args.config.read_text())
+    if not args.quiet:
+        print(
+            f"protodisk run: {what}: {snapshot.count('gas')} gas particles, "
+            f"{snapshot.count('planets')} planet(s), to {run.t_end_years:g} yr in "
+            f"{simulation.run_dir}/"
+        )
+    return _advance(simulation, run.t_end_years, args.quiet)
+
+
+def _resume(args: argparse.Namespace) -> int:
+    from protodisk import Simulation
+
+    simulation = Simulation.resume(args.run, threads=args.threads)
+    t_end = args.t_end_years if args.t_end_years is not None else simulation.t_end_years
+    if t_end is None:
+        raise ValueError(f"{args.run}: the run has no end time yet; give --t-end-years")
+    if not args.quiet:
+        print(f"protodisk resume: {args.run} at {simulation.time_years:.4g} yr, to {t_end:g} yr")
+    return _advance(simulation, t_end, args.quiet)
+
+
+def _advance(simulation: Simulation, t_end_years: float, quiet: bool) -> int:
+    """Runs to the end time, then reports: rates, figures and an image."""
+    import numpy as np
+
+    from protodisk.analysis.report import analyze_run
+    from protodisk.progress import format_duration
+    from protodisk.render import View, splatter
+
+    summary = simulation.run(t_end_years, progress=not quiet)
+    run_dir = simulation.run_dir
+    if summary.interrupted:
+        print(
+            f"Interrupted at {summary.time_years:.4g} yr; checkpoint written. "
+            f"Resume with: protodisk resume {run_dir}",
+            file=sys.stderr,
+        )
+        return INTERRUPTED
+    print(
+        f"Reached {summary.time_years:.4g} yr: {summary.base_steps} base steps, "
+        f"{summary.snapshots_written} snapshots written, wall {format_duration(summary.wall_s)} "
+        f"({summary.years_per_hour:.0f} yr per hour)."
+    )
+    last = simulation.snapshot()
+    image = run_dir / "images" / "disk.png"
+    width = 2.2 * float(np.max(np.hypot(*last.gas["pos"][:, :2].T)))
+    splatter(last, View.face_on(width, 800), markers=True).save_png(
+        image, scale_bar=True, colorbar=True, title=f"t = {last.time_years:.4g} yr"
+    )
+    snapshots = len(list((run_dir / "snapshots").glob("*.h5")))
+    if last.count("planets") and snapshots >= 3:
+        report = analyze_run(run_dir)
+        print(report.sentence())
+        print(f"Figures and summary in {report.directory}/, image {image}.")
+    else:
+        print(f"Image {image} (rates need a planet and at least 3 snapshots).")
+    return 0
 
 
 HDF5_SUFFIXES = (".h5", ".hdf5")
@@ -121,78 +215,10 @@ def _movie(args: argparse.Namespace) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> None:
-    import json
+    from protodisk.analysis.report import analyze_run
 
-    import h5py
-    import numpy as np
-
-    from protodisk import analysis, plots
-    from protodisk.render.movie import snapshot_files
-    from protodisk.snapshot import Snapshot
-
-    files = snapshot_files(args.run)
-    out = (args.run if args.run.is_dir() else args.run.parent) / "analysis"
-    history = analysis.planet_history(args.run, planet=args.planet)
-    window = tuple(args.window_years) if args.window_years else None
-    rates = analysis.fit_rates(history, window)
-    gap = analysis.gap_opening(history)
-    first, last = Snapshot.load(files[0]), Snapshot.load(files[-1])
-    theory = analysis.tanaka_migration_rate(
-        float(first.gas["mass"].sum()), float(first.planets["mass"][args.planet])
-    )
-    history.to_csv(out / "history.csv", index=False)
-    with h5py.File(out / "history.h5", "w") as f:
-        for column in history.columns:
-            f[column] = history[column].to_numpy()
-    radius = np.hypot(*first.gas["pos"][:, :2].T)
-    edges = np.geomspace(max(0.5, radius.min()), radius.max(), 40)
-    profiles = [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
-    centres, q = analysis.toomre_q_profile(last, edges)
-    modes = analysis.fourier_modes(last, edges)
-    a_last = float(history["a_au"].iloc[-1])
-    power = analysis.power_at_lindblad_resonances(modes, centres, a_last)
-    exterior = 0
-    if args.clump_density is not None:
-        found = [
-            (float(t), analysis.find_clumps(Snapshot.load(f), args.clump_density))
-            for t, f in zip(history["time_years"], files, strict=True)
-        ]
-        tracks, mergers = analysis.track_clumps(found)
-        exterior = sum(1 for c in found[-1][1] if c.a_au > a_last)
-        plots.clump_tracks_figure(tracks, out / "clumps.png")
-    summary = {
-        "snapshots": len(files),
-        "time_years": [float(history["time_years"].iloc[0]), float(history["time_years"].iloc[-1])],
-        "migration_rate_au_per_yr": rates.migration_au_per_yr.value,
-        "migration_rate_error_au_per_yr": rates.migration_au_per_yr.error,
-        "accretion_rate_msun_per_yr": rates.accretion_msun_per_yr.value,
-        "accretion_rate_error_msun_per_yr": rates.accretion_msun_per_yr.error,
-        "fit_window_years": list(rates.migration_au_per_yr.window),
-        "linear_theory_migration_rate_au_per_yr": theory,
-        "classification": analysis.classify(gap, exterior, 0),
-        "clumps_exterior_to_planet": exterior if args.clump_density is not None else None,
-        "gap_opened": gap.opened,
-        "gap_time_years": gap.time_years,
-        "final_a_au": a_last,
-        "final_mass_mjup": float(history["mass_mjup"].iloc[-1]),
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    width = max(len(k) for k in summary)
-    (out / "summary.txt").write_text(
-        "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
-    )
-    plots.history_figure(history, rates, out / "history.png")
-    plots.profiles_figure(profiles, out / "surface_density.png")
-    plots.toomre_figure(centres, q, out / "toomre_q.png")
-    plots.modes_figure(power, out / "modes.png")
-    m = rates.migration_au_per_yr
-    acc = rates.accretion_msun_per_yr
-    print(
-        f"Migration {m.value:.3g} ± {m.error:.2g} AU/yr (linear theory {theory:.3g}), accretion "
-        f"{acc.value:.3g} ± {acc.error:.2g} Msun/yr over {m.window[0]:.3g}–{m.window[1]:.3g} yr; "
-        f"{'gap opened at ' + format(gap.time_years, '.3g') + ' yr' if gap.opened else 'no gap'}. "
-        f"Wrote {out}."
-    )
+    report = analyze_run(args.run, args.planet, args.window_years, args.clump_density)
+    print(f"{report.sentence()} Wrote {report.directory}.")
 
 
 def _add_view_options(parser: argparse.ArgumentParser, width: float, pixels: int) -> None:
@@ -266,6 +292,29 @@ def _parser() -> argparse.ArgumentParser:
         help="find and track clumps denser than RHO (Msun/AU^3)",
     )
     analyze.set_defaults(action=_analyze)
+    run = commands.add_parser(
+        "run",
+        help="run a run file, or the built-in default (standard migration case, 2e4 particles)",
+    )
+    run.add_argument("config", type=Path, nargs="?", help="run file (.toml); default: built-in")
+    run.add_argument(
+        "--initial", type=Path, help="start from this snapshot (HDF5 or tipsy), e.g. from init"
+    )
+    run.add_argument("--particles", type=int, help="number of gas particles (overrides)")
+    run.add_argument("--t-end-years", type=float, help="end time in years (overrides)")
+    run.add_argument("--run-dir", type=Path, help="run directory (overrides output.run_dir)")
+    run.add_argument(
+        "--overwrite", action="store_true", help="replace a run already in the run directory"
+    )
+    run.add_argument("--threads", type=int, help="engine threads (default: all cores)")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.set_defaults(action=_run)
+    resume = commands.add_parser("resume", help="continue a run from its latest checkpoint")
+    resume.add_argument("run", type=Path, help="run directory")
+    resume.add_argument("--t-end-years", type=float, help="new end time in years")
+    resume.add_argument("--threads", type=int, help="engine threads (default: all cores)")
+    resume.add_argument("--quiet", action="store_true", help="no progress line")
+    resume.set_defaults(action=_resume)
     for name, what in NOT_YET.items():
         sub = commands.add_parser(name, help=f"not available yet: needs {what}")
         sub.add_argument("arguments", nargs="*")
@@ -284,14 +333,16 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    from protodisk.simulation import NumericalError, RunDirectoryError
+
     try:
-        args.action(args)
-    except (ValueError, OSError) as error:
+        status = args.action(args)
+    except (ValueError, OSError, RunDirectoryError, NumericalError) as error:
         if args.debug:
             raise
         print(f"protodisk {args.command}: {error}", file=sys.stderr)
         return 1
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":

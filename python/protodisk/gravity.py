@@ -61,3 +61,26 @@ def accelerations(
     return _engine.gravity_field(
         pos_array, mass_array, softening_array, float(theta), method, threads
     )
+
+
+def relative_errors(acc: ArrayLike, reference: ArrayLike) -> np.ndarray:
+    """|a − a_ref| / |a_ref| of each particle, e.g. tree against direct summation."""
+    acc, reference = np.asarray(acc, dtype=float), np.asarray(reference, dtype=float)
+    return np.linalg.norm(acc - reference, axis=1) / np.linalg.norm(reference, axis=1)
+
+
+def standard_disk_point_masses(
+    n_particles: int, seed: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions (AU), masses (Msun) and softenings (AU) of the standard disk's
+    gas (SPEC §7, §10) with its 1 M_Jup planet at 5.2 AU as the last particle
+    (no star): the configuration of the gravity accuracy tests and benchmarks."""
+    from protodisk import ic
+
+    snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=n_particles, seed=seed)
+    gas, planet = snap.gas, snap.planets
+    return (
+        np.vstack([gas["pos"], planet["pos"]]),
+        np.concatenate([gas["mass"], planet["mass"]]),
+        np.concatenate([gas["softening"], planet["softening"]]),
+    )

@@ -212,7 +212,9 @@ class Simulation:
 
     ``Simulation(snapshot, config)`` starts a new run (refusing a run
     directory that already holds one unless ``overwrite=True``);
-    ``Simulation.resume(run_dir)`` continues one from its checkpoint.
+    ``Simulation.resume(run_dir)`` continues one from its checkpoint;
+    ``t_end_years`` holds the end time of the latest ``run`` call (kept in
+    run.json, so that a resumed run knows where it was going).
     ``threads`` sets the engine's thread count (default: all cores, or
     RAYON_NUM_THREADS); results do not depend on it.
     """
@@ -238,6 +240,7 @@ class Simulation:
         self._next_snapshot = 0
         self._next_snapshot_time = float(snapshot.time)
         self._diagnostics_rows = 0
+        self.t_end_years: float | None = None
         gas, bodies = _engine_particles(snapshot, config.physics, self._kelvin)
         try:
             engine = _engine.Engine.create(
@@ -279,6 +282,7 @@ class Simulation:
         self._star_mass = record["star_mass"]
         self._initial_metadata = record["metadata"]
         self._fingerprint = record["fingerprint"]
+        self.t_end_years = record.get("t_end_years")
         with h5py.File(checkpoint, "r") as f:
             if f.attrs["fingerprint"] != self._fingerprint:
                 raise RunDirectoryError(f"{checkpoint}: belongs to another run than {run_file}")
@@ -371,6 +375,7 @@ class Simulation:
             "has_star": self._has_star,
             "star_mass": self._star_mass,
             "metadata": self._initial_metadata,
+            "t_end_years": self.t_end_years,
         }
         path = self.run_dir / "run.json"
         temporary = path.with_name(".run.json.tmp")
@@ -409,14 +414,17 @@ class Simulation:
     # -- output -----------------------------------------------------------------------------
 
     def _write_due_snapshot(self) -> int:
-        """Writes a snapshot if one is due; returns how many were written (0 or 1)."""
-        if self._engine.time + 1e-9 < self._next_snapshot_time:
+        """Writes a snapshot if one is due: at the end of the base step nearest
+        to each multiple of ``snapshot_every_years``. Returns 0 or 1."""
+        half_step = 0.5 * units.years_to_code(self.config.numerics.base_step_years)
+        reach = self._engine.time + half_step
+        if reach < self._next_snapshot_time:
             return 0
         path = self.run_dir / "snapshots" / f"snapshot_{self._next_snapshot:05d}.h5"
         self.snapshot().save(path)
         self._next_snapshot += 1
         interval = units.years_to_code(self.config.output.snapshot_every_years)
-        while self._next_snapshot_time <= self._engine.time + 1e-9:
+        while self._next_snapshot_time <= reach:
             self._next_snapshot_time += interval
         return 1
 
@@ -501,6 +509,9 @@ class Simulation:
             raise ValueError(f"t_end_years = {t_end_years!r}: expected a finite number of years")
         if t_end_years < 0:
             raise ValueError(f"t_end_years = {t_end_years!r}: expected >= 0")
+        if t_end_years != self.t_end_years:
+            self.t_end_years = float(t_end_years)
+            self._write_run_file()
         base = units.years_to_code(self.config.numerics.base_step_years)
         remaining = units.years_to_code(t_end_years) - self._engine.time
         total_steps = max(0, math.ceil(remaining / base - 1e-9))
