@@ -72,6 +72,58 @@ pub fn kth_neighbour_distance<F: Frame>(frame: &F, slot: usize, k: usize) -> f64
     nearest.peek().map_or(0.0, |c| c.0.sqrt())
 }
 
+/// As `kth_neighbour_distance`, starting from a guess of the distance (e.g.
+/// twice the previous smoothing length): all particles within a search
+/// radius are gathered and the k-th nearest selected, the radius growing
+/// until it holds k. The result is the same exact distance, found without a
+/// heap, in one pass when the guess is good.
+pub fn kth_neighbour_distance_near<F: Frame>(
+    frame: &F,
+    slot: usize,
+    k: usize,
+    guess: f64,
+    scratch: &mut Vec<f64>,
+) -> f64 {
+    if !(guess > 0.0 && guess.is_finite()) || k == 0 {
+        return kth_neighbour_distance(frame, slot, k);
+    }
+    let tree = frame.tree();
+    let x = frame.position(slot);
+    let mut radius = guess;
+    loop {
+        scratch.clear();
+        let r2 = radius * radius;
+        let mut stack = vec![0u32];
+        while let Some(id) = stack.pop() {
+            if frame.box_distance2(x, id as usize) >= r2 {
+                continue;
+            }
+            let node = &tree.nodes[id as usize];
+            if node.is_leaf() {
+                for j in node.start as usize..node.end as usize {
+                    let d2 = distance2(x, frame.position(j));
+                    if d2 < r2 && j != slot {
+                        scratch.push(d2);
+                    }
+                }
+            } else {
+                stack.push(node.right);
+                stack.push(node.left);
+            }
+        }
+        if scratch.len() >= k {
+            let (_, kth, _) = scratch.select_nth_unstable_by(k - 1, f64::total_cmp);
+            return kth.sqrt();
+        }
+        if scratch.len() + 1 >= tree.len() {
+            return kth_neighbour_distance(frame, slot, k);
+        }
+        // Grow by the cube root of the missing fraction, with a margin.
+        let fill = (k as f64 / scratch.len().max(1) as f64).cbrt();
+        radius *= 1.1 * fill.max(1.1);
+    }
+}
+
 /// Slots of every particle b with |x_a − x_b| < 2 max(h_a, h_b), in slot order.
 ///
 /// `smoothing` gives each slot's h, `reach_max` an upper bound on 2h within

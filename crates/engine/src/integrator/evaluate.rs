@@ -11,11 +11,11 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Motion, System};
+use super::{Motion, System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance, mutual_ball};
+use crate::neighbours::{kth_neighbour_distance_near, mutual_ball};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -47,7 +47,8 @@ struct Predicted<'a, F: Frame> {
     frame: &'a F,
     gas: &'a Motion,
     h: &'a [f64],
-    base_step: f64,
+    /// Half the step of each rung.
+    half_step: [f64; MAX_RUNG_LIMIT as usize + 1],
     time: f64,
 }
 
@@ -59,7 +60,7 @@ impl<F: Frame> GasView for Predicted<'_, F> {
     #[inline]
     fn velocity(&self, s: usize) -> [f64; 3] {
         let g = self.gas;
-        let since_middle = self.time - g.kick_time[s] - 0.5 * rung_step(self.base_step, g.rung[s]);
+        let since_middle = self.time - g.kick_time[s] - self.half_step[g.rung[s] as usize];
         let (v, a) = (g.velocity[s], g.acceleration[s]);
         [v[0] + a[0] * since_middle, v[1] + a[1] * since_middle, v[2] + a[2] * since_middle]
     }
@@ -86,13 +87,11 @@ struct DensityRow {
 
 impl System {
     fn predicted<'a, F: Frame>(&'a self, frame: &'a F, t: f64) -> Predicted<'a, F> {
-        Predicted {
-            frame,
-            gas: &self.gas,
-            h: &self.gas_fields.h,
-            base_step: self.numerics.base_step,
-            time: t,
+        let mut half_step = [0.0; MAX_RUNG_LIMIT as usize + 1];
+        for (rung, half) in half_step.iter_mut().enumerate() {
+            *half = 0.5 * rung_step(self.numerics.base_step, rung as u8);
         }
+        Predicted { frame, gas: &self.gas, h: &self.gas_fields.h, half_step, time: t }
     }
 
     /// Evaluates forces (and, for gas, h, density and the thermal state) of
@@ -129,9 +128,13 @@ impl System {
     fn smoothing_phase(&mut self, t: f64, gas: &[u32], fitted: bool) {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
+        let previous = &self.gas_fields.h;
         let h: Vec<f64> = with_frame!(self, t, fitted, frame => gas
             .par_iter()
-            .map(|&s| 0.5 * kth_neighbour_distance(frame, s as usize, k))
+            .map_init(Vec::new, |scratch, &s| {
+                let guess = 2.2 * previous[s as usize];
+                0.5 * kth_neighbour_distance_near(frame, s as usize, k, guess, scratch)
+            })
             .collect());
         for (&s, h) in gas.iter().zip(h) {
             self.gas_fields.h[s as usize] = h;
