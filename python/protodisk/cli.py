@@ -14,7 +14,6 @@ if TYPE_CHECKING:
 #: Subcommands that exist in the command line but whose work has not landed.
 NOT_YET = {
     "view": "the browser viewer",
-    "sweep": "parameter suites on Dask",
 }
 
 #: The built-in default run: the standard migration case at reduced resolution.
@@ -221,6 +220,35 @@ def _analyze(args: argparse.Namespace) -> None:
     print(f"{report.sentence()} Wrote {report.directory}.")
 
 
+def _sweep(args: argparse.Namespace) -> None:
+    from protodisk import sweep
+
+    for name in ("distributed", "distributed.nanny", "distributed.scheduler"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    suite = sweep.load_suite(args.suite)
+    if args.report:
+        table = sweep.read_table(suite)
+        if table.empty:
+            raise ValueError(f"{args.suite}: no finished runs in {suite.directory} to report")
+        figures = sweep.write_report(suite, table)
+    else:
+        if not args.quiet:
+            runs = len(suite.runs)
+            print(f"protodisk sweep: {suite.spec.name}: {runs} runs in {suite.directory}/")
+        table = sweep.run_suite(
+            suite,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            threads_per_run=args.threads_per_run,
+            progress=not args.quiet,
+        )
+        figures = list(suite.directory.glob("*.png"))
+    print(
+        f"{len(table)} of {len(suite.runs)} runs in {suite.directory / 'table.parquet'} "
+        f"(and table.csv); {len(figures)} figures."
+    )
+
+
 def _add_view_options(parser: argparse.ArgumentParser, width: float, pixels: int) -> None:
     parser.add_argument("--view", choices=VIEWS, default="face-on")
     parser.add_argument("--planet", type=int, default=0, help="planet followed by follow-planet")
@@ -315,6 +343,14 @@ def _parser() -> argparse.ArgumentParser:
     resume.add_argument("--threads", type=int, help="engine threads (default: all cores)")
     resume.add_argument("--quiet", action="store_true", help="no progress line")
     resume.set_defaults(action=_resume)
+    sweep = commands.add_parser("sweep", help="run a parameter suite on Dask, or report on it")
+    sweep.add_argument("suite", type=Path, help="suite file (.toml)")
+    sweep.add_argument("--scheduler", help="address of a Dask scheduler (default: a local cluster)")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    sweep.add_argument("--threads-per-run", type=int, help="engine threads of each run")
+    sweep.add_argument("--report", action="store_true", help="rebuild the table and figures only")
+    sweep.add_argument("--quiet", action="store_true", help="no progress lines")
+    sweep.set_defaults(action=_sweep)
     for name, what in NOT_YET.items():
         sub = commands.add_parser(name, help=f"not available yet: needs {what}")
         sub.add_argument("arguments", nargs="*")

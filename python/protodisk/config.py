@@ -152,7 +152,7 @@ class RunFile(BaseModel):
             raise ConfigError(f"{path}: {describe(error, cls)}") from None
 
 
-def _fields_at(model: type[BaseModel], location: tuple) -> list[str]:
+def fields_at(model: type[BaseModel], location: tuple) -> list[str]:
     """Valid field names of the model reached by a location (for suggestions)."""
     current: type[BaseModel] | None = model
     for part in location[:-1]:
@@ -175,7 +175,7 @@ def describe(error: ValidationError, model: type[BaseModel]) -> str:
         name = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in location)
         name = name.replace(".[", "[")
         if item["type"] == "extra_forbidden":
-            close = difflib.get_close_matches(str(location[-1]), _fields_at(model, location), n=1)
+            close = difflib.get_close_matches(str(location[-1]), fields_at(model, location), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             parts.append(f"unknown key {name!r}{hint}")
         else:

@@ -102,3 +102,56 @@ def clump_tracks_figure(tracks: Sequence[object], path: str | Path) -> Path:
     if tracks:
         top.legend()
     return _save(figure, path)
+
+
+def rate_against_axis_figure(
+    table: object, axis: str, rate: str, label: str, path: str | Path
+) -> Path:
+    """A rate of every suite run against one axis, with its error bars and the
+    straight-line fit (slope ± bootstrap error in the legend)."""
+    from protodisk.analysis import fit_line
+
+    x, y = np.asarray(table[axis], dtype=float), np.asarray(table[rate], dtype=float)
+    error = np.asarray(table[rate.replace("_rate_", "_rate_error_")], dtype=float)
+    figure, axes = plt.subplots(figsize=(6.4, 4.4))
+    axes.errorbar(x, y, yerr=error, fmt="o", capsize=3, label="runs")
+    finite = np.isfinite(x) & np.isfinite(y)
+    if np.unique(x[finite]).size >= 2:
+        line = fit_line(x[finite], y[finite])
+        grid = np.linspace(x[finite].min(), x[finite].max(), 50)
+        axes.plot(
+            grid,
+            line.slope * grid + line.intercept,
+            label=f"slope {line.slope:.3g} ± {line.slope_error:.2g}, "
+            f"intercept {line.intercept:.3g} ± {line.intercept_error:.2g}",
+        )
+    axes.set_xlabel(axis)
+    axes.set_ylabel(label)
+    axes.legend(fontsize="small")
+    return _save(figure, path)
+
+
+def _regime_colours() -> dict[str, str]:
+    from protodisk.analysis.regimes import GAP, TRIGGERED, TYPE_I, UNSTABLE
+
+    return {TYPE_I: "tab:blue", GAP: "tab:green", TRIGGERED: "tab:orange", UNSTABLE: "tab:red"}
+
+
+def classification_map_figure(table: object, x: str, y: str, path: str | Path) -> Path:
+    """Every suite run as a point over two axes, coloured by its regime."""
+    figure, axes = plt.subplots(figsize=(6.4, 4.8))
+    regimes = np.asarray(table["classification"])
+    colours = _regime_colours()
+    for regime in dict.fromkeys(regimes):
+        chosen = regimes == regime
+        axes.scatter(
+            np.asarray(table[x])[chosen],
+            np.asarray(table[y])[chosen],
+            color=colours.get(str(regime), "tab:gray"),
+            label=str(regime),
+            s=50,
+        )
+    axes.set_xlabel(x)
+    axes.set_ylabel(y)
+    axes.legend(title="regime")
+    return _save(figure, path)

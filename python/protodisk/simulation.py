@@ -7,6 +7,7 @@ A run directory holds (docs/formats.md):
     snapshots/snapshot_NNNNN.h5   snapshots (NNNNN counts them; 00000 is t = 0)
     checkpoints/checkpoint.h5     the latest checkpoint (written atomically)
     diagnostics.csv          one row per base step: energies, momenta, rungs, wall time
+    log.txt                  when the run started, resumed, stopped, and where it was
 
 The engine advances whole base steps; snapshots and checkpoints are taken
 between base steps, where every particle is synchronised, so a resumed run
@@ -259,6 +260,7 @@ class Simulation:
         self._write_run_file()
         self._write_due_snapshot()
         self.checkpoint()
+        self._log_event(f"started at t = {self.time_years:.6g} yr")
 
     @classmethod
     def resume(cls, run_dir: str | Path, threads: int | None = None) -> Simulation:
@@ -302,6 +304,7 @@ class Simulation:
             threads=self.threads,
         )
         self._truncate_diagnostics()
+        self._log_event(f"resumed at t = {self.time_years:.6g} yr (base step {base_steps})")
         log.info("resumed %s at %.3f yr (base step %d)", run_dir, self.time_years, base_steps)
         return self
 
@@ -355,7 +358,7 @@ class Simulation:
                 )
             for name in ("snapshots", "checkpoints", "analysis", "images"):
                 shutil.rmtree(self.run_dir / name, ignore_errors=True)
-            for name in ("run.json", "diagnostics.csv"):
+            for name in ("run.json", "run.toml", "diagnostics.csv", "log.txt"):
                 (self.run_dir / name).unlink(missing_ok=True)
         self.run_dir.mkdir(parents=True, exist_ok=True)
 
@@ -381,6 +384,12 @@ class Simulation:
         temporary = path.with_name(".run.json.tmp")
         temporary.write_text(json.dumps(record, indent=2))
         os.replace(temporary, path)
+
+    def _log_event(self, text: str) -> None:
+        """Appends a dated line to the run's log.txt."""
+        stamp = wallclock.strftime("%Y-%m-%d %H:%M:%S")
+        with open(self.run_dir / "log.txt", "a") as f:
+            f.write(f"{stamp}  {text}\n")
 
     # -- state ------------------------------------------------------------------------------
 
@@ -525,6 +534,7 @@ class Simulation:
                 try:
                     diagnostics = self._engine.advance()
                 except _engine.NumericalError as error:
+                    self._log_event(f"stopped: {error}")
                     raise NumericalError(
                         f"{error}. The run is stopped; its last good checkpoint is kept in "
                         f"{self.run_dir / 'checkpoints'}"
@@ -547,6 +557,10 @@ class Simulation:
             snapshots_written=written,
             interrupted=interrupted,
             run_dir=self.run_dir,
+        )
+        self._log_event(
+            f"{'interrupted' if interrupted else 'reached'} t = {self.time_years:.6g} yr after "
+            f"{summary.wall_s:.1f} s ({summary.simulated_years:.6g} yr simulated)"
         )
         if interrupted:
             log.warning(

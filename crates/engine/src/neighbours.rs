@@ -115,7 +115,8 @@ pub fn kth_neighbour_distance_near<F: Frame>(
             let (_, kth, _) = scratch.select_nth_unstable_by(k - 1, f64::total_cmp);
             return kth.sqrt();
         }
-        if scratch.len() + 1 >= tree.len() {
+        if scratch.len() + 1 >= tree.len() || !radius.is_finite() {
+            // Everything gathered, or positions gone non-finite: the heap search decides.
             return kth_neighbour_distance(frame, slot, k);
         }
         // Grow by the cube root of the missing fraction, with a margin.

@@ -13,7 +13,7 @@ from protodisk.analysis.profiles import (
     surface_density_map,
     toomre_q_profile,
 )
-from protodisk.analysis.rates import Rate, Rates, fit_rate, fit_rates
+from protodisk.analysis.rates import LineFit, Rate, Rates, fit_line, fit_rate, fit_rates
 from protodisk.analysis.regimes import (
     GAP,
     TRIGGERED,
@@ -51,10 +51,12 @@ __all__ = [
     "members_to_be",
     "track_clumps",
     "Orbit",
+    "LineFit",
     "Rate",
     "Rates",
     "Spin",
     "captured_envelope",
+    "fit_line",
     "fit_rate",
     "fit_rates",
     "fourier_modes",

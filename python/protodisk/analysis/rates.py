@@ -64,13 +64,19 @@ def fit_rate(
         )
     t, y = t[inside], y[inside]
     slope = float(np.polyfit(t, y, 1)[0])
-    rng = np.random.Generator(np.random.MT19937(seed))
-    picks = rng.integers(0, len(t), size=(BOOTSTRAP_SAMPLES, len(t)))
-    tb, yb = t[picks], y[picks]
-    tm, ym = tb.mean(axis=1, keepdims=True), yb.mean(axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        slopes = ((tb - tm) * (yb - ym)).sum(axis=1) / ((tb - tm) ** 2).sum(axis=1)
+    slopes, _ = _bootstrap_lines(t, y, seed)
     return Rate(slope, float(np.nanstd(slopes)), (float(low), float(high)))
+
+
+def _bootstrap_lines(x: np.ndarray, y: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Slopes and intercepts of least-squares lines through bootstrap resamplings."""
+    rng = np.random.Generator(np.random.MT19937(seed))
+    picks = rng.integers(0, len(x), size=(BOOTSTRAP_SAMPLES, len(x)))
+    xb, yb = x[picks], y[picks]
+    xm, ym = xb.mean(axis=1, keepdims=True), yb.mean(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slopes = ((xb - xm) * (yb - ym)).sum(axis=1) / ((xb - xm) ** 2).sum(axis=1)
+    return slopes, ym[:, 0] - slopes * xm[:, 0]
 
 
 @dataclass(frozen=True)
@@ -92,3 +98,24 @@ def fit_rates(history: object, window_years: tuple[float, float] | None = None) 
             time, units.mjup_to_msun(np.asarray(history["mass_mjup"], dtype=float)), window_years
         ),
     )
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """y = slope·x + intercept by least squares, with bootstrap standard errors."""
+
+    slope: float
+    slope_error: float
+    intercept: float
+    intercept_error: float
+
+
+def fit_line(x: ArrayLike, y: ArrayLike, seed: int = 0) -> LineFit:
+    """A straight line through points (e.g. a rate against a suite axis), with
+    the standard deviations of bootstrap-resampled slopes and intercepts."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1 or len(x) < 2:
+        raise ValueError(f"x, y: need equal 1D arrays of >= 2 points, got {x.shape}, {y.shape}")
+    slope, intercept = (float(v) for v in np.polyfit(x, y, 1))
+    slopes, intercepts = _bootstrap_lines(x, y, seed)
+    return LineFit(slope, float(np.nanstd(slopes)), intercept, float(np.nanstd(intercepts)))

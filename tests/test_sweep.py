@@ -1,0 +1,146 @@
+"""Parameter suites on Dask: a local suite, a killed worker, reruns, bad suite files."""
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from distributed import Client, LocalCluster
+
+from protodisk import Simulation, ic
+from protodisk.config import ConfigError
+from protodisk.sweep import load_suite, read_table, run_suite
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+BASE = """
+t_end_years = {t_end}
+[[planets]]
+mass_mjup = 1.0
+[initial_conditions]
+n_particles = 1000
+[numerics]
+base_step_years = 0.2
+[output]
+snapshot_every_years = 0.2
+checkpoint_every_minutes = 0.00001
+"""
+
+SUITE = """
+name = "tiny"
+base = "base.toml"
+combine = "{combine}"
+[axes]
+{axes}
+"""
+
+GRID = '"planets[0].mass_mjup" = [0.5, 1.0]\n"initial_conditions.seed" = [1, 2]'
+
+
+def write_suite(folder, axes=GRID, combine="grid", t_end=0.4):
+    (folder / "base.toml").write_text(BASE.format(t_end=t_end))
+    path = folder / "suite.toml"
+    path.write_text(SUITE.format(combine=combine, axes=axes))
+    return path
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as local:
+        with Client(local) as client:
+            yield client
+
+
+def test_a_four_run_suite_completes_with_its_parameters(tmp_path, cluster):
+    table = run_suite(write_suite(tmp_path), client=cluster, progress=False)
+    assert len(table) == 4
+    mass, seed = table["planets[0].mass_mjup"], table["initial_conditions.seed"]
+    pairs = sorted(zip(mass, seed, strict=True))
+    assert pairs == [(0.5, 1), (0.5, 2), (1.0, 1), (1.0, 2)]
+    assert set(table["status"]) == {"started"}
+    stored = pd.read_parquet(tmp_path / "tiny" / "table.parquet")
+    assert len(stored) == 4 and np.isfinite(stored["migration_rate_au_per_yr"]).all()
+    for _, row in stored.iterrows():
+        record = json.loads((tmp_path / "tiny" / "runs" / row["name"] / "run.json").read_text())
+        assert record["metadata"]["planets"][0]["mass_mjup"] == row["planets[0].mass_mjup"]
+        assert record["metadata"]["seed"] == row["initial_conditions.seed"]
+    assert (tmp_path / "tiny" / "classification.png").is_file()
+    assert (tmp_path / "tiny" / "migration_vs_planets_0_mass_mjup.png").is_file()
+    # Running the finished suite again recomputes nothing.
+    files = sorted((tmp_path / "tiny" / "runs").rglob("*.h5"))
+    stamps = [f.stat().st_mtime_ns for f in files]
+    again = run_suite(tmp_path / "suite.toml", client=cluster, progress=False)
+    assert set(again["status"]) == {"skipped"}
+    assert [f.stat().st_mtime_ns for f in files] == stamps
+    assert len(read_table(tmp_path / "suite.toml")) == 4
+
+
+def test_a_killed_worker_resumes_its_run_from_the_checkpoint(tmp_path):
+    path = write_suite(tmp_path, axes='"initial_conditions.seed" = [3]', t_end=1.6)
+    suite = load_suite(path)
+    run_dir = suite.runs[0].run_dir
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as local:
+        with Client(local) as client:
+            (pid,) = client.run(os.getpid).values()
+            result = {}
+            worker = threading.Thread(
+                target=lambda: result.update(table=run_suite(suite, client=client, progress=False))
+            )
+            worker.start()
+            deadline = time.monotonic() + 120
+            while not (run_dir / "snapshots" / "snapshot_00002.h5").exists():
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+            os.kill(pid, signal.SIGKILL)
+            worker.join(timeout=300)
+    assert len(result["table"]) == 1 and result["table"]["status"][0] == "resumed"
+    log = (run_dir / "log.txt").read_text()
+    resumed_at = [
+        float(line.split("resumed at t = ")[1].split()[0])
+        for line in log.splitlines()
+        if "resumed at t = " in line
+    ]
+    assert resumed_at and resumed_at[0] > 0
+    # The same run without interruption ends in the same bits.
+    run = suite.runs[0].run
+    straight = tmp_path / "straight"
+    Simulation(ic.from_run_file(run), run.simulation_config(), run_dir=straight).run(
+        run.t_end_years, progress=False
+    )
+    for family in ("gas", "bodies"):
+        with (
+            h5py.File(run_dir / "checkpoints" / "checkpoint.h5") as a,
+            h5py.File(straight / "checkpoints" / "checkpoint.h5") as b,
+        ):
+            for name in a[family]:
+                assert np.array_equal(a[family][name][()], b[family][name][()]), name
+
+
+@pytest.mark.parametrize(
+    ("axes", "combine", "message"),
+    [
+        ('"planets[0].mass_mjupp" = [0.5]', "grid", "unknown field 'mass_mjupp'"),
+        ('"disc.mass_msun" = [0.01]', "grid", "did you mean 'disk'"),
+        ('"planets[0].mass_mjup" = []', "grid", "empty"),
+        ('"planets[0].mass_mjup" = [0.5, 1]\n"disk.mass_msun" = [0.01]', "zip", "equal lengths"),
+        ('"planets[0].mass_mjup" = [-1.0]', "grid", "mass_mjup"),
+    ],
+)
+def test_bad_suite_files_fail_before_any_run(tmp_path, axes, combine, message):
+    path = write_suite(tmp_path, axes=axes, combine=combine)
+    with pytest.raises(ConfigError, match=message):
+        run_suite(path, progress=False)
+    assert not (tmp_path / "tiny").exists()
+
+
+@pytest.mark.parametrize("path", sorted((EXAMPLES / "suites").glob("*.toml")), ids=lambda p: p.stem)
+def test_example_suites_expand(path):
+    suite = load_suite(path)
+    assert len(suite.runs) == {"planet_mass": 24, "resolution": 9}[suite.spec.name]
+    assert len({r.run_dir for r in suite.runs}) == len(suite.runs)
