@@ -22,8 +22,8 @@ demo: install
 lint: install
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets --release -- -D warnings
-	$(BIN)/ruff check python tests benchmarks examples
-	$(BIN)/ruff format --check python tests benchmarks examples
+	$(BIN)/ruff check python tests benchmarks examples validation
+	$(BIN)/ruff format --check python tests benchmarks examples validation
 
 test: lint
 	cargo test --workspace --release --exclude protodisk-python

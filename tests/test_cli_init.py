@@ -60,11 +60,11 @@ def test_bad_run_files_fail_with_one_paragraph_naming_the_field(tmp_path, edit, 
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_missing_run_file_and_unlanded_commands(tmp_path):
+def test_missing_run_file_and_run_directory(tmp_path):
     out = protodisk("init", "nowhere.toml", cwd=tmp_path)
     assert out.returncode == 1 and "nowhere.toml: no such run file" in out.stderr
     out = protodisk("view", "somewhere", cwd=tmp_path)
-    assert out.returncode == 2 and "not available yet" in out.stderr
+    assert out.returncode == 1 and "somewhere" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_convert_both_ways(tmp_path):

@@ -11,10 +11,6 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from protodisk.simulation import Simulation
 
-#: Subcommands that exist in the command line but whose work has not landed.
-NOT_YET = {
-    "view": "the browser viewer",
-}
 
 #: The built-in default run: the standard migration case at reduced resolution.
 DEFAULT_PARTICLES = 20_000
@@ -223,8 +219,6 @@ def _analyze(args: argparse.Namespace) -> None:
 def _sweep(args: argparse.Namespace) -> None:
     from protodisk import sweep
 
-    for name in ("distributed", "distributed.nanny", "distributed.scheduler"):
-        logging.getLogger(name).setLevel(logging.WARNING)
     suite = sweep.load_suite(args.suite)
     if args.report:
         table = sweep.read_table(suite)
@@ -247,6 +241,12 @@ def _sweep(args: argparse.Namespace) -> None:
         f"{len(table)} of {len(suite.runs)} runs in {suite.directory / 'table.parquet'} "
         f"(and table.csv); {len(figures)} figures."
     )
+
+
+def _view(args: argparse.Namespace) -> None:
+    from protodisk.viewer import serve
+
+    serve(args.run, host=args.host, port=args.port, open_browser=args.open)
 
 
 def _add_view_options(parser: argparse.ArgumentParser, width: float, pixels: int) -> None:
@@ -351,10 +351,12 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--report", action="store_true", help="rebuild the table and figures only")
     sweep.add_argument("--quiet", action="store_true", help="no progress lines")
     sweep.set_defaults(action=_sweep)
-    for name, what in NOT_YET.items():
-        sub = commands.add_parser(name, help=f"not available yet: needs {what}")
-        sub.add_argument("arguments", nargs="*")
-        sub.set_defaults(action=None, missing=what)
+    view = commands.add_parser("view", help="the browser viewer of a run (a local web page)")
+    view.add_argument("run", type=Path, help="run directory, or a folder of snapshots")
+    view.add_argument("--port", type=int, default=8000)
+    view.add_argument("--host", default="127.0.0.1", help="address to bind (default: local only)")
+    view.add_argument("--open", action="store_true", help="open the page in a browser")
+    view.set_defaults(action=_view)
     return parser
 
 
@@ -362,13 +364,6 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    if args.action is None:
-        print(
-            f"protodisk {args.command}: not available yet; it needs {args.missing}, "
-            "which has not landed in this version.",
-            file=sys.stderr,
-        )
-        return 2
     from protodisk.simulation import NumericalError, RunDirectoryError
 
     try:

@@ -314,6 +314,8 @@ def run_suite(
             import os
 
             count = workers or max(1, (os.cpu_count() or 1) // threads)
+            for name in ("distributed", "distributed.nanny", "distributed.scheduler"):
+                logging.getLogger(name).setLevel(logging.WARNING)
             cluster = LocalCluster(
                 n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0"
             )

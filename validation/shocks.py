@@ -1,0 +1,125 @@
+"""Sod shock tube and Sedov blast through the simulation (block steps) against
+their exact solutions.
+
+    python validation/shocks.py [--size tiny|quick|full] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from common import Report, arguments, code_years, gas_snapshot, plt
+
+from protodisk import Simulation, Snapshot
+from protodisk.reference import lattice, riemann, sedov_radius
+
+NEIGHBOURS = 64
+SOD_SPACING = {"tiny": 0.12, "quick": 0.07, "full": 0.035}
+SEDOV_CELLS = {"tiny": 16, "quick": 24, "full": 48}
+
+
+def adiabatic_run(
+    snapshot: Snapshot, gamma: float, t_end: float, base_step: float, threads: int | None
+) -> tuple[dict, pd.DataFrame]:
+    """Runs gas alone, adiabatic, without gravity, to t_end (code units); returns the state."""
+    config = {
+        "physics": {
+            "eos": "adiabatic",
+            "gamma": gamma,
+            "self_gravity": False,
+            "n_neighbours": NEIGHBOURS,
+            "mu": 2.0,
+        },
+        "numerics": {"base_step_years": code_years(base_step)},
+        "output": {"snapshot_every_years": 1e9},
+    }
+    with tempfile.TemporaryDirectory() as run_dir:
+        sim = Simulation(snapshot, config, run_dir=Path(run_dir), threads=threads)
+        sim.run(code_years(t_end), progress=False)
+        diagnostics = sim.diagnostics()
+        return sim.state()["gas"], diagnostics
+
+
+def sod(report: Report, spacing: float, threads: int | None) -> None:
+    left = lattice((-1.0, -0.6, -0.6), (0.0, 0.6, 0.6), spacing)
+    right = lattice((0.0, -0.6, -0.6), (1.0, 0.6, 0.6), 2 * spacing)
+    pos = np.vstack([left, right])
+    u = np.where(pos[:, 0] < 0, 1.0 / (0.4 * 1.0), 0.1 / (0.4 * 0.125))
+    snapshot = gas_snapshot(pos, np.full(len(pos), spacing**3), u, 1.4, spacing)
+    gas, diagnostics = adiabatic_run(snapshot, 1.4, 0.2, 0.05, threads)
+    x = gas["pos"]
+    core = (np.abs(x[:, 0]) < 0.45) & np.all(np.abs(x[:, 1:]) < 0.25, axis=1)
+    exact = riemann((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4, x[core, 0], 0.2)
+    measured = {"rho": gas["rho"][core], "v": gas["vel"][core, 0], "P": gas["pressure"][core]}
+    report.text(
+        f"Sod's problem (ρ, P) = (1, 1) | (0.125, 0.1), γ = 1.4, at t = 0.2 (code units), "
+        f"{len(pos)} particles on lattices of spacing {spacing} | {2 * spacing}, 64 neighbours, "
+        "block steps; the core |x| < 0.45, |y|, |z| < 0.25 against the exact solution."
+    )
+    for k, (name, values) in enumerate(measured.items()):
+        report.number(f"L1 error of {name}", np.mean(np.abs(values - exact[:, k])))
+    energy = diagnostics["kinetic"] + diagnostics["thermal"]
+    report.number("relative change of the total energy", energy.iloc[-1] / energy.iloc[0] - 1)
+    figure, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    order = np.argsort(x[core, 0])
+    for k, (name, values) in enumerate(measured.items()):
+        axes[k].plot(x[core, 0], values, ".", ms=2, alpha=0.4, label="protodisk")
+        axes[k].plot(x[core, 0][order], exact[order, k], "k-", label="exact")
+        axes[k].set_xlabel("x")
+        axes[k].set_ylabel(name)
+    axes[0].legend()
+    caption = "Sod shock tube at t = 0.2: particles of the core and the exact solution"
+    report.figure(figure, "sod", caption)
+
+
+def sedov(report: Report, cells: int, threads: int | None) -> None:
+    spacing = 1.0 / cells
+    pos = lattice((-0.5,) * 3, (0.5,) * 3, spacing)
+    mass = np.full(len(pos), spacing**3)
+    radius = np.linalg.norm(pos, axis=1)
+    weight = np.clip(1 - radius / (4 * spacing), 0, None) ** 2
+    u = 1e-6 + weight / np.sum(weight * mass)
+    t_end = 0.05
+    snapshot = gas_snapshot(pos, mass, u, 5.0 / 3.0, spacing)
+    gas, _ = adiabatic_run(snapshot, 5.0 / 3.0, t_end, 0.01, threads)
+    edges = np.linspace(0.0, 0.5, 51)
+    which = np.digitize(np.linalg.norm(gas["pos"], axis=1), edges) - 1
+    profile = np.array(
+        [gas["rho"][which == k].mean() if np.any(which == k) else 0.0 for k in range(50)]
+    )
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    peak = int(np.argmax(profile))
+    half = 0.5 * (profile[peak] + 1.0)
+    after = peak + int(np.argmax(profile[peak:] < half))
+    fraction = (profile[after - 1] - half) / (profile[after - 1] - profile[after])
+    shock = centres[after - 1] + fraction * (centres[after] - centres[after - 1])
+    expected = sedov_radius(1.0, 1.0, t_end)
+    report.text(
+        f"Sedov blast: E = 1 into cold gas of ρ = 1, γ = 5/3, {len(pos)} particles, t = {t_end}; "
+        "the shock is where the radial density falls halfway from its peak to the ambient value."
+    )
+    report.number("shock radius", shock, reference=f"{expected:.4f}")
+    report.number("relative error of the shock radius", shock / expected - 1)
+    report.number("peak density", profile[peak], reference="4 for a resolved strong shock")
+    figure, axes = plt.subplots(figsize=(6, 4))
+    axes.plot(centres, profile, "o-", ms=3, label="protodisk")
+    axes.axvline(expected, color="k", ls="--", label="Sedov–Taylor radius")
+    axes.set_xlabel("r")
+    axes.set_ylabel("ρ")
+    axes.legend()
+    report.figure(figure, "sedov", f"Sedov blast: radial density at t = {t_end}")
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = arguments(__doc__.splitlines()[0], argv)
+    report = Report("shocks", "Shock tests: Sod and Sedov", args.size, args.out)
+    sod(report, SOD_SPACING[args.size], args.threads)
+    sedov(report, SEDOV_CELLS[args.size], args.threads)
+    return report.write("python validation/shocks.py")
+
+
+if __name__ == "__main__":
+    print(main())
