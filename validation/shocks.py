@@ -64,10 +64,11 @@ def sod(report: Report, spacing: float, threads: int | None) -> None:
     energy = diagnostics["kinetic"] + diagnostics["thermal"]
     report.number("relative change of the total energy", energy.iloc[-1] / energy.iloc[0] - 1)
     figure, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    order = np.argsort(x[core, 0])
+    line = np.linspace(-0.45, 0.45, 500)
+    exact_line = riemann((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4, line, 0.2)
     for k, (name, values) in enumerate(measured.items()):
         axes[k].plot(x[core, 0], values, ".", ms=2, alpha=0.4, label="protodisk")
-        axes[k].plot(x[core, 0][order], exact[order, k], "k-", label="exact")
+        axes[k].plot(line, exact_line[:, k], "k-", label="exact")
         axes[k].set_xlabel("x")
         axes[k].set_ylabel(name)
     axes[0].legend()

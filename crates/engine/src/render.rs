@@ -47,7 +47,14 @@ pub struct ProjectedKernel {
     curvature: f64,
     values: Vec<f64>,
     second: Vec<f64>,
+    /// The spline resampled on a fine grid in q² (points per unit q²), for
+    /// the pixel loops: linear interpolation there needs no square root.
+    per_q2: f64,
+    by_q2: Vec<f64>,
 }
+
+/// Points of the table in q² over [0, 4].
+const Q2_POINTS: usize = 16385;
 
 impl ProjectedKernel {
     fn new() -> ProjectedKernel {
@@ -68,7 +75,29 @@ impl ProjectedKernel {
         for i in (1..n - 1).rev() {
             second[i] = d_prime[i] - c_prime[i] * second[i + 1];
         }
-        ProjectedKernel { inv_step: 1.0 / step, curvature: step * step / 6.0, values, second }
+        let mut table = ProjectedKernel {
+            inv_step: 1.0 / step,
+            curvature: step * step / 6.0,
+            values,
+            second,
+            per_q2: (Q2_POINTS - 1) as f64 / 4.0,
+            by_q2: Vec::new(),
+        };
+        table.by_q2 =
+            (0..Q2_POINTS).map(|i| table.at((i as f64 / table.per_q2).sqrt())).collect();
+        table
+    }
+
+    /// π h² Σ/m at q² = (r/h)², linearly interpolated in q² (within 1e-5 of `at`).
+    #[inline]
+    pub fn at_q2(&self, q2: f64) -> f64 {
+        if q2 >= 4.0 {
+            return 0.0;
+        }
+        let x = q2 * self.per_q2;
+        let i = (x as usize).min(Q2_POINTS - 2);
+        let t = x - i as f64;
+        self.by_q2[i] + t * (self.by_q2[i + 1] - self.by_q2[i])
     }
 
     /// The shared table.
@@ -138,14 +167,14 @@ fn rows(v: f64, reach: f64, height: usize) -> std::ops::Range<usize> {
 /// Σ of a particle's kernel weights at all pixel centres within 2h, on the
 /// unbounded grid (0 if none): the normalisation of its deposit.
 fn weight_total(table: &ProjectedKernel, u: f64, v: f64, h: f64) -> f64 {
-    let (reach, inv_h) = (2.0 * h, 1.0 / h);
+    let (reach, inv_h2) = (2.0 * h, 1.0 / (h * h));
     let span = |c: f64| (c - reach - 0.5).ceil() as i64..=(c + reach - 0.5).floor() as i64;
     let mut total = 0.0;
     for j in span(v) {
         let dv = j as f64 + 0.5 - v;
         for i in span(u) {
             let du = i as f64 + 0.5 - u;
-            total += table.at((du * du + dv * dv).sqrt() * inv_h);
+            total += table.at_q2((du * du + dv * dv) * inv_h2);
         }
     }
     total
@@ -194,7 +223,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
             let k = k as usize;
             let (u, v, h) = (p.u[k], p.v[k], p.h[k]);
             // The particle's weights on the unbounded grid: the normalisation.
-            let (reach, inv_h) = (2.0 * h, 1.0 / h);
+            let (reach, inv_h2) = (2.0 * h, 1.0 / (h * h));
             let (i0, i1) = ((u - reach - 0.5).ceil() as i64, (u + reach - 0.5).floor() as i64);
             let (j0, j1) = ((v - reach - 0.5).ceil() as i64, (v + reach - 0.5).floor() as i64);
             weights.clear();
@@ -207,7 +236,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
                 let dv = j as f64 + 0.5 - v;
                 for i in i0..=i1 {
                     let du = i as f64 + 0.5 - u;
-                    let w = table.at((du * du + dv * dv).sqrt() * inv_h);
+                    let w = table.at_q2((du * du + dv * dv) * inv_h2);
                     weights.push(w);
                     total += w;
                 }
@@ -282,6 +311,8 @@ mod tests {
             let numeric = 2.0 * integral * dz / 3.0 * std::f64::consts::PI;
             let relative = (table.at(q) - numeric).abs() / numeric;
             assert!(relative < 1e-4, "q = {q}: table {} vs {numeric}", table.at(q));
+            let fine = (table.at_q2(q * q) - numeric).abs() / numeric;
+            assert!(fine < 1e-4, "q = {q}: q² table {} vs {numeric}", table.at_q2(q * q));
         }
     }
 }
