@@ -83,8 +83,7 @@ impl ProjectedKernel {
             per_q2: (Q2_POINTS - 1) as f64 / 4.0,
             by_q2: Vec::new(),
         };
-        table.by_q2 =
-            (0..Q2_POINTS).map(|i| table.at((i as f64 / table.per_q2).sqrt())).collect();
+        table.by_q2 = (0..Q2_POINTS).map(|i| table.at((i as f64 / table.per_q2).sqrt())).collect();
         table
     }
 
