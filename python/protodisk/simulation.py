@@ -536,7 +536,8 @@ class Simulation:
                 except _engine.NumericalError as error:
                     self._log_event(f"stopped: {error}")
                     raise NumericalError(
-                        f"{error}. The run is stopped; its last good checkpoint is kept in "
+                        f"{error}. The run is stopped in the base step after "
+                        f"t = {self.time_years:.6g} yr; its last good checkpoint is kept in "
                         f"{self.run_dir / 'checkpoints'}"
                     ) from None
                 self._append_diagnostics(diagnostics)

@@ -337,7 +337,9 @@ def run_suite(
             r = futures[future]
             result = future.result()
             rows.append({"name": r.name, **r.parameters, **result})
-            tracker.done(r.name, result["status"])
+            # One run per worker thread: the rest wait in the scheduler's queue.
+            running = sum(client.nthreads().values()) if progress else 0
+            tracker.done(r.name, result["status"], running)
     finally:
         if cluster is not None:
             client.close()
@@ -348,14 +350,14 @@ def run_suite(
 
 
 class _SuiteProgress:
-    """Runs done / running / queued with an ETA, on the terminal."""
+    """Runs done, running and queued with an ETA, a line per finished run."""
 
     def __init__(self, total: int, enabled: bool) -> None:
         self.total, self.enabled = total, enabled
         self.finished = 0
         self.start = time.monotonic()
 
-    def done(self, name: str, status: str) -> None:
+    def done(self, name: str, status: str, running: int) -> None:
         self.finished += 1
         if not self.enabled:
             return
@@ -363,9 +365,10 @@ class _SuiteProgress:
         eta = elapsed / self.finished * (self.total - self.finished)
         from protodisk.progress import format_duration
 
+        left = self.total - self.finished
         print(
-            f"[{self.finished}/{self.total}] {name} {status}; "
-            f"{self.total - self.finished} running or queued, ETA {format_duration(eta)}",
+            f"[{self.finished}/{self.total} done] {name} {status}; {min(running, left)} running, "
+            f"{left - min(running, left)} queued, ETA {format_duration(eta)}",
             file=sys.stderr,
         )
 
