@@ -57,6 +57,8 @@ class RunProgress:
         if self.live is not None:
             self.live.update(self._line())
             self.live.__exit__(kind, error, traceback)
+            if not self.console.is_terminal:
+                self.console.print()  # end the last status line in logs and pipes
 
     def update(self, diagnostics: dict) -> None:
         """Takes the diagnostics of the base step just done."""
