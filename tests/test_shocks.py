@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from hydro_runs import evolve, lattice, riemann
 
+from protodisk.reference import sedov_start, shock_front
+
 NEIGHBOURS = 64
 
 
@@ -66,28 +68,13 @@ def test_sedov_blast_shock_radius():
     The shock front is where the radial density profile falls halfway from
     its peak back to the ambient density; 32³ particles in [−0.5, 0.5]³.
     """
-    spacing = 1.0 / 32
-    pos = lattice((-0.5,) * 3, (0.5,) * 3, spacing)
-    mass = np.full(len(pos), spacing**3)
-    radius = np.linalg.norm(pos, axis=1)
-    weight = np.clip(1 - radius / (4 * spacing), 0, None) ** 2
-    u = 1e-6 + weight / np.sum(weight * mass)
+    pos, mass, u = sedov_start(32)
     t_end = 0.05
     pos, _, _, result, _ = evolve(
         pos, np.zeros_like(pos), mass, u, t_end, 5.0 / 3.0, n_neighbours=NEIGHBOURS
     )
-    edges = np.linspace(0.0, 0.5, 51)
-    which = np.digitize(np.linalg.norm(pos, axis=1), edges) - 1
-    # The evacuated centre may leave the innermost bins empty: density 0 there.
-    profile = np.array(
-        [result.rho[which == k].mean() if np.any(which == k) else 0.0 for k in range(50)]
-    )
-    centres = 0.5 * (edges[1:] + edges[:-1])
+    _, profile, shock = shock_front(pos, result.rho)
     peak = int(np.argmax(profile))
-    half = 0.5 * (profile[peak] + 1.0)
-    after = peak + int(np.argmax(profile[peak:] < half))
-    fraction = (profile[after - 1] - half) / (profile[after - 1] - profile[after])
-    shock = centres[after - 1] + fraction * (centres[after] - centres[after - 1])
     expected = 1.15167 * t_end**0.4
     assert shock == pytest.approx(expected, rel=0.05)
     assert profile[peak] > 2.0  # the compressed shell (4 for a resolved strong shock)

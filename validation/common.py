@@ -100,8 +100,3 @@ def gas_snapshot(
         "temperature": (gamma - 1.0) * np.asarray(u) * kelvin,
     }
     return Snapshot(gas=gas, star=dict(empty), planets=dict(empty))
-
-
-def code_years(code_time: float) -> float:
-    """A time in code units as years (for configurations given in years)."""
-    return units.code_to_years(code_time)

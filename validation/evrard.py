@@ -11,9 +11,9 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from common import Report, arguments, code_years, gas_snapshot, plt
+from common import Report, arguments, gas_snapshot, plt
 
-from protodisk import Simulation
+from protodisk import Simulation, units
 from protodisk.reference import evrard_sphere
 
 PARTICLES = {"tiny": 1000, "quick": 10_000, "full": 100_000}
@@ -26,12 +26,12 @@ def main(argv: list[str] | None = None) -> Path:
     snapshot = gas_snapshot(evrard_sphere(n), np.full(n, 1.0 / n), np.full(n, 0.05), 5 / 3, 0.02)
     config = {
         "physics": {"eos": "adiabatic", "self_gravity": True, "n_neighbours": 40, "mu": 2.0},
-        "numerics": {"base_step_years": code_years(0.05)},
+        "numerics": {"base_step_years": units.code_to_years(0.05)},
         "output": {"snapshot_every_years": 1e9},
     }
     with tempfile.TemporaryDirectory() as run_dir:
         sim = Simulation(snapshot, config, run_dir=Path(run_dir), threads=args.threads)
-        sim.run(code_years(3.0), progress=False)
+        sim.run(units.code_to_years(3.0), progress=False)
         table = sim.diagnostics()
     t = table["time_years"].to_numpy() * 2 * np.pi
     scale = 1 / (2 * np.pi) ** 2  # Msun AU² yr⁻² back to code units (G M²/R)

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from common import Report, arguments, code_years, gas_snapshot, plt
+from common import Report, arguments, gas_snapshot, plt
 
-from protodisk import Simulation, Snapshot
-from protodisk.reference import lattice, riemann, sedov_radius
+from protodisk import Simulation, Snapshot, units
+from protodisk.reference import lattice, riemann, sedov_radius, sedov_start, shock_front
 
 NEIGHBOURS = 64
 SOD_SPACING = {"tiny": 0.12, "quick": 0.07, "full": 0.035}
@@ -33,12 +33,12 @@ def adiabatic_run(
             "n_neighbours": NEIGHBOURS,
             "mu": 2.0,
         },
-        "numerics": {"base_step_years": code_years(base_step)},
+        "numerics": {"base_step_years": units.code_to_years(base_step)},
         "output": {"snapshot_every_years": 1e9},
     }
     with tempfile.TemporaryDirectory() as run_dir:
         sim = Simulation(snapshot, config, run_dir=Path(run_dir), threads=threads)
-        sim.run(code_years(t_end), progress=False)
+        sim.run(units.code_to_years(t_end), progress=False)
         diagnostics = sim.diagnostics()
         return sim.state()["gas"], diagnostics
 
@@ -77,26 +77,12 @@ def sod(report: Report, spacing: float, threads: int | None) -> None:
 
 
 def sedov(report: Report, cells: int, threads: int | None) -> None:
-    spacing = 1.0 / cells
-    pos = lattice((-0.5,) * 3, (0.5,) * 3, spacing)
-    mass = np.full(len(pos), spacing**3)
-    radius = np.linalg.norm(pos, axis=1)
-    weight = np.clip(1 - radius / (4 * spacing), 0, None) ** 2
-    u = 1e-6 + weight / np.sum(weight * mass)
+    pos, mass, u = sedov_start(cells)
     t_end = 0.05
-    snapshot = gas_snapshot(pos, mass, u, 5.0 / 3.0, spacing)
+    snapshot = gas_snapshot(pos, mass, u, 5.0 / 3.0, 1.0 / cells)
     gas, _ = adiabatic_run(snapshot, 5.0 / 3.0, t_end, 0.01, threads)
-    edges = np.linspace(0.0, 0.5, 51)
-    which = np.digitize(np.linalg.norm(gas["pos"], axis=1), edges) - 1
-    profile = np.array(
-        [gas["rho"][which == k].mean() if np.any(which == k) else 0.0 for k in range(50)]
-    )
-    centres = 0.5 * (edges[1:] + edges[:-1])
+    centres, profile, shock = shock_front(gas["pos"], gas["rho"])
     peak = int(np.argmax(profile))
-    half = 0.5 * (profile[peak] + 1.0)
-    after = peak + int(np.argmax(profile[peak:] < half))
-    fraction = (profile[after - 1] - half) / (profile[after - 1] - profile[after])
-    shock = centres[after - 1] + fraction * (centres[after] - centres[after - 1])
     expected = sedov_radius(1.0, 1.0, t_end)
     report.text(
         f"Sedov blast: E = 1 into cold gas of ρ = 1, γ = 5/3, {len(pos)} particles, t = {t_end}; "

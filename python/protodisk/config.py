@@ -167,6 +167,12 @@ def fields_at(model: type[BaseModel], location: tuple) -> list[str]:
     return list(current.model_fields) if current else []
 
 
+def closest_hint(name: str, valid: list[str]) -> str:
+    """ "; did you mean 'x'?" for the valid name closest to ``name``, or ""."""
+    close = difflib.get_close_matches(name, valid, n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
 def describe(error: ValidationError, model: type[BaseModel]) -> str:
     """One readable paragraph for a pydantic validation error."""
     parts = []
@@ -175,8 +181,7 @@ def describe(error: ValidationError, model: type[BaseModel]) -> str:
         name = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in location)
         name = name.replace(".[", "[")
         if item["type"] == "extra_forbidden":
-            close = difflib.get_close_matches(str(location[-1]), fields_at(model, location), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = closest_hint(str(location[-1]), fields_at(model, location))
             parts.append(f"unknown key {name!r}{hint}")
         else:
             value = item.get("input")

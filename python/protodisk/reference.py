@@ -91,3 +91,35 @@ def evrard_sphere(n: int, seed: int = 1) -> np.ndarray:
     sin_theta = np.sqrt(1.0 - cos_theta**2)
     x, y = r * sin_theta * np.cos(phi), r * sin_theta * np.sin(phi)
     return np.column_stack([x, y, r * cos_theta])
+
+
+def sedov_start(cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Sedov blast's start: cells³ particles on a lattice in [−0.5, 0.5]³ of
+    density 1, cold (u = 1e-6) but for E = 1 spread over the central few cells.
+    Returns positions, masses and specific internal energies."""
+    spacing = 1.0 / cells
+    pos = lattice((-0.5,) * 3, (0.5,) * 3, spacing)
+    mass = np.full(len(pos), spacing**3)
+    weight = np.clip(1 - np.linalg.norm(pos, axis=1) / (4 * spacing), 0, None) ** 2
+    return pos, mass, 1e-6 + weight / np.sum(weight * mass)
+
+
+def shock_front(
+    pos: np.ndarray, rho: np.ndarray, ambient: float = 1.0, r_max: float = 0.5, bins: int = 50
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The radial density profile (bin centres, mean ρ per bin; 0 in empty bins,
+    e.g. an evacuated centre) and the radius where it falls halfway from its
+    peak back to ``ambient`` beyond the peak, interpolated between bins."""
+    edges = np.linspace(0.0, r_max, bins + 1)
+    which = np.digitize(np.linalg.norm(pos, axis=1), edges) - 1
+    profile = np.array([rho[which == k].mean() if np.any(which == k) else 0.0 for k in range(bins)])
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    peak = int(np.argmax(profile))
+    half = 0.5 * (profile[peak] + ambient)
+    after = peak + int(np.argmax(profile[peak:] < half))
+    fraction = (profile[after - 1] - half) / (profile[after - 1] - profile[after])
+    return (
+        centres,
+        profile,
+        float(centres[after - 1] + fraction * (centres[after] - centres[after - 1])),
+    )

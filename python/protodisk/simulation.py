@@ -24,10 +24,9 @@ import math
 import os
 import shutil
 import signal
-import tempfile
 import threading
 import time as wallclock
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +38,7 @@ import numpy as np
 from protodisk import _engine, units
 from protodisk.config import Physics, SimulationConfig
 from protodisk.progress import RunProgress
-from protodisk.snapshot import Snapshot
+from protodisk.snapshot import Snapshot, write_atomically
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -80,22 +79,6 @@ class RunSummary:
     def years_per_hour(self) -> float:
         """Simulated years per wall-clock hour of this call."""
         return 3600.0 * self.simulated_years / self.wall_s if self.wall_s > 0 else math.inf
-
-
-def _atomic_h5(path: Path, write: Callable[[h5py.File], None]) -> None:
-    """Writes an HDF5 file through a temporary file, fsync and rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    try:
-        with h5py.File(temporary, "w") as f:
-            write(f)
-        with open(temporary, "rb+") as raw:
-            os.fsync(raw.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _thermal_setup(
@@ -459,7 +442,7 @@ class Simulation:
                     group.create_dataset(name, data=values)
 
         path = self.run_dir / "checkpoints" / "checkpoint.h5"
-        _atomic_h5(path, write)
+        write_atomically(path, write)
         return path
 
     def _diagnostics_columns(self) -> list[str]:

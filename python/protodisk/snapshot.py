@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,22 +73,7 @@ class Snapshot:
 
     def save(self, path: str | Path) -> None:
         """Writes the snapshot to an HDF5 file, atomically."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
-        )
-        os.close(handle)
-        try:
-            with h5py.File(temporary, "w") as f:
-                _write(f, self)
-                f.flush()
-            with open(temporary, "rb+") as raw:
-                os.fsync(raw.fileno())
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        write_atomically(path, lambda f: _write(f, self))
 
     @classmethod
     def load(cls, path: str | Path) -> Snapshot:
@@ -100,6 +86,25 @@ class Snapshot:
             raise FileNotFoundError(f"{path}: no such snapshot file") from None
         except (OSError, KeyError, ValueError) as error:
             raise ValueError(f"{path}: not a protodisk snapshot ({error})") from None
+
+
+def write_atomically(path: str | Path, write: Callable[[h5py.File], None]) -> None:
+    """Writes an HDF5 file through a temporary file beside it, fsync and rename,
+    so a crash never leaves a half-written file in place of a good one."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
+    try:
+        with h5py.File(temporary, "w") as f:
+            write(f)
+            f.flush()
+        with open(temporary, "rb+") as raw:
+            os.fsync(raw.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
 
 
 #: HDF5 group of each family (GADGET particle types; pynbody: gas, star, bh).

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from protodisk.config import ConfigError, RunFile, describe, fields_at
+from protodisk.config import ConfigError, RunFile, closest_hint, describe, fields_at
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -105,17 +105,13 @@ def parse_path(path: str) -> list[str | int]:
 
 def _check_path(path: str) -> None:
     """Fails unless the path names a field of a run file."""
-    import difflib
-
     steps = parse_path(path)
     for position, step in enumerate(steps):
         if isinstance(step, int):
             continue
         valid = fields_at(RunFile, tuple(steps[: position + 1]))
         if step not in valid:
-            close = difflib.get_close_matches(step, valid, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ValueError(f"axis {path!r}: unknown field {step!r}{hint}")
+            raise ValueError(f"axis {path!r}: unknown field {step!r}{closest_hint(step, valid)}")
 
 
 def _set(data: dict, steps: list[str | int], value: Any, path: str) -> None:
@@ -261,15 +257,15 @@ def execute_run(run_json: str, threads: int) -> dict:
             status = "started"
         simulation.run(run.t_end_years, progress=False)
         analyze_run(run_dir)
+    return {**analysis_row(run_dir), "status": status, "wall_s": time.monotonic() - started}
+
+
+def analysis_row(run_dir: Path) -> dict:
+    """A finished run's summary (analysis/summary.json) with Toomre Q at its planet."""
     summary = json.loads((run_dir / "analysis" / "summary.json").read_text())
     record = json.loads((run_dir / "run.json").read_text())
     q_planets = record["metadata"].get("toomre_q_planets") or [math.nan]
-    return {
-        **summary,
-        "toomre_q_planet": q_planets[0],
-        "status": status,
-        "wall_s": time.monotonic() - started,
-    }
+    return {**summary, "toomre_q_planet": q_planets[0]}
 
 
 SUMMARY_COLUMNS = (
@@ -378,15 +374,10 @@ def read_table(suite: Suite | str | Path) -> pd.DataFrame:
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
     rows = []
     for r in suite.runs:
-        summary_path = r.run_dir / "analysis" / "summary.json"
-        if not run_is_complete(r.run_dir):
-            continue
-        summary = json.loads(summary_path.read_text())
-        record = json.loads((r.run_dir / "run.json").read_text())
-        q = (record["metadata"].get("toomre_q_planets") or [math.nan])[0]
-        rows.append(
-            {"name": r.name, **r.parameters, **summary, "toomre_q_planet": q, "status": "done"}
-        )
+        if run_is_complete(r.run_dir):
+            rows.append(
+                {"name": r.name, **r.parameters, **analysis_row(r.run_dir), "status": "done"}
+            )
     return pd.DataFrame(rows)
 
 

@@ -318,7 +318,10 @@ impl System {
             with_frame!(self, t, fitted, frame => (0..n).map(|s| frame.position(s)).collect());
         let column = |c: usize| positions.iter().map(|x| x[c]).collect::<Vec<f64>>();
         let (x, y, z) = (column(0), column(1), column(2));
-        let star_softening = vec![self.bodies.softening.first().copied().unwrap_or(0.0); n];
+        // The star's pairs all take its own softening: a column of it, when the star is active.
+        let star_active = self.has_star && bodies.contains(&0);
+        let star_softening =
+            if star_active { vec![self.bodies.softening[0]; n] } else { Vec::new() };
         let results: Vec<([f64; 3], f64)> = bodies
             .par_iter()
             .map(|&k| {
