@@ -3,8 +3,9 @@
 Run by hand: ``.venv/bin/python benchmarks/render.py``. The standard disk of
 1e6 gas particles, column density face-on across 60 AU into 500² and 1000²
 pixels; smoothing lengths are computed once beforehand for both codes, both
-are warmed up, pynbody runs with its approximate mode off. Prints times,
-the ratio, and each image's total mass against the particles' (in the view).
+are warmed up, pynbody runs with its approximate mode off; each time is the
+best of ``--repeats`` runs. Prints times, the ratio, and each image's total
+mass against the particles' (in the view).
 """
 
 from __future__ import annotations
@@ -18,10 +19,21 @@ import numpy as np
 from protodisk import ic, render, sph
 
 
+def best_time(function, repeats: int):
+    """The shortest of ``repeats`` calls, and the last result."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        best = min(best, time.perf_counter() - start)
+    return result, best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=1_000_000)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=args.particles, seed=1)
     snap.gas["h"] = sph.smoothing_lengths(snap.gas["pos"], threads=args.threads)
@@ -47,23 +59,24 @@ def main() -> None:
     )
     for pixels in (500, 1000):
         view = render.View.face_on(60.0, pixels)
-        start = time.perf_counter()
-        ours = render.splatter(snap, view, threads=args.threads)
-        ours_s = time.perf_counter() - start
+        ours, ours_s = best_time(
+            lambda view=view: render.splatter(snap, view, threads=args.threads), args.repeats
+        )
         line = (
             f"{pixels}²: protodisk {ours_s:.3f} s (mass {ours.data.sum() * view.pixel_au**2:.6e})"
         )
         if pynbody is not None:
-            start = time.perf_counter()
-            theirs = pynbody.sph.render_image(
-                f,
-                quantity="rho",
-                width=60.0,
-                resolution=pixels,
-                approximate_fast=False,
-                out_units="Msol au^-2",
+            theirs, theirs_s = best_time(
+                lambda pixels=pixels: pynbody.sph.render_image(
+                    f,
+                    quantity="rho",
+                    width=60.0,
+                    resolution=pixels,
+                    approximate_fast=False,
+                    out_units="Msol au^-2",
+                ),
+                args.repeats,
             )
-            theirs_s = time.perf_counter() - start
             mass = float(np.sum(theirs)) * view.pixel_au**2
             line += f", pynbody {theirs_s:.3f} s (mass {mass:.6e}); ratio {theirs_s / ours_s:.2f}"
         print(line)

@@ -193,6 +193,35 @@ def test_selections_by_mask_ids_and_ranges():
         render.splatter(snap, view, selection={"entropy": (0, 1)})
 
 
+def test_splatter_through_a_view_is_the_deposit_at_its_projected_coordinates():
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=5000, seed=2)
+    snap.gas["h"] = sph.smoothing_lengths(snap.gas["pos"])
+    view = render.View.from_euler((30.0, 50.0, 10.0), width_au=40.0, pixels=(90, 70), depth_au=6.0)
+    image = render.splatter(snap, view, threads=1)
+    assert np.array_equal(image.data, render.splatter(snap, view, threads=2).data)
+    u, v, depth = view.project(snap.gas["pos"])
+    inside = view.inside_depth(depth)
+    assert 0 < inside.sum() < len(inside)
+    expected = render.splat(
+        u[inside],
+        v[inside],
+        snap.gas["h"][inside] / view.pixel_au,
+        snap.gas["mass"][inside],
+        90,
+        70,
+    )
+    np.testing.assert_allclose(image.data * view.pixel_au**2, expected, rtol=1e-9, atol=1e-18)
+
+
+@pytest.mark.parametrize(("array", "index", "value"), [("pos", (7, 1), np.nan), ("h", 3, 0.0)])
+def test_bad_gas_arrays_are_refused_naming_them(array, index, value):
+    snap = ic.disk(ic.Star(), ic.Disk(), [], n_particles=500, seed=1)
+    snap.gas["h"] = sph.smoothing_lengths(snap.gas["pos"])
+    snap.gas[array][index] = value
+    with pytest.raises(ValueError, match=f"{array}: particle {index if array == 'h' else 7}"):
+        render.splatter(snap, render.View.face_on(60.0, 50))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [

@@ -14,6 +14,8 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 
 use error::{to_py_err, InvalidArgumentError, NumericalError};
 
@@ -41,16 +43,28 @@ fn as_values<'a>(array: &'a PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<&
 
 /// Runs `work` on a pool of `threads` threads, or on rayon's global pool
 /// (sized by RAYON_NUM_THREADS or the core count) when `threads` is None.
+/// Pools are kept for the next call: starting threads for every call costs
+/// more than many calls' work (fresh threads also fault in fresh memory).
 fn with_threads<T: Send>(threads: Option<usize>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
-    match threads {
-        None => Ok(work()),
-        Some(0) => Err(InvalidArgumentError::new_err("threads: must be at least 1")),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map(|pool| pool.install(work))
-            .map_err(|e| PyValueError::new_err(format!("threads: cannot start {n} threads: {e}"))),
-    }
+    static POOLS: Mutex<BTreeMap<usize, Arc<rayon::ThreadPool>>> = Mutex::new(BTreeMap::new());
+    let n = match threads {
+        None => return Ok(work()),
+        Some(0) => return Err(InvalidArgumentError::new_err("threads: must be at least 1")),
+        Some(n) => n,
+    };
+    let pool = {
+        let mut pools = POOLS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        match pools.get(&n) {
+            Some(pool) => Arc::clone(pool),
+            None => {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| {
+                    PyValueError::new_err(format!("threads: cannot start {n} threads: {e}"))
+                })?;
+                Arc::clone(pools.entry(n).or_insert(Arc::new(pool)))
+            }
+        }
+    };
+    Ok(pool.install(work))
 }
 
 /// Accelerations (N, 3) and potentials (N,) as numpy arrays.
@@ -282,6 +296,52 @@ fn render_deposit<'py>(
     image.into_pyarray(py).reshape([height, width])
 }
 
+/// Projects gas (positions and h in AU) through an orthographic camera and
+/// deposits `weight` into a (height, width) image: the whole render in one call.
+#[pyfunction]
+#[pyo3(signature = (pos, h, weight, rotation, centre, pixel_au, width, height, half_depth_au, mode, selection=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn render_view<'py>(
+    py: Python<'py>,
+    pos: PyReadonlyArray2<'py, f64>,
+    h: PyReadonlyArray1<'py, f64>,
+    weight: PyReadonlyArray1<'py, f64>,
+    rotation: [[f64; 3]; 3],
+    centre: [f64; 3],
+    pixel_au: f64,
+    width: usize,
+    height: usize,
+    half_depth_au: f64,
+    mode: &str,
+    selection: Option<PyReadonlyArray1<'py, bool>>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let camera =
+        engine::render::Camera { rotation, centre, pixel_au, width, height, half_depth_au };
+    let (pos, h, weight) =
+        (as_points(&pos, "pos")?, as_values(&h, "h")?, as_values(&weight, "weight")?);
+    let mask = match &selection {
+        Some(array) => Some(
+            array
+                .as_slice()
+                .map_err(|_| InvalidArgumentError::new_err("selection: must be C-contiguous"))?,
+        ),
+        None => None,
+    };
+    let scene = engine::render::Scene { position: pos, h, weight, selected: mask };
+    let image = match mode {
+        "splatter" => py.detach(|| with_threads(threads, || camera.splatter(&scene)))?,
+        "pointlike" => camera.pointlike(&scene),
+        other => {
+            return Err(InvalidArgumentError::new_err(format!(
+                "mode: unknown deposition {other:?} (expected \"splatter\" or \"pointlike\")"
+            )))
+        }
+    }
+    .map_err(to_py_err)?;
+    image.into_pyarray(py).reshape([height, width])
+}
+
 /// The tabulated projected kernel π h² Σ/m at q = r/h (for tests and users).
 #[pyfunction]
 fn projected_kernel<'py>(py: Python<'py>, q: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -309,6 +369,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sph_smoothing_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(cooled_internal_energy, m)?)?;
     m.add_function(wrap_pyfunction!(render_deposit, m)?)?;
+    m.add_function(wrap_pyfunction!(render_view, m)?)?;
     m.add_function(wrap_pyfunction!(projected_kernel, m)?)?;
     m.add("DEFAULT_NEIGHBOURS", engine::sph::DEFAULT_NEIGHBOURS)?;
     Ok(())

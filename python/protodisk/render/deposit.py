@@ -59,6 +59,34 @@ def _in_view(
     return u, v, select(snapshot, selection) & view.inside_depth(depth)
 
 
+def _render(
+    snapshot: Snapshot,
+    view: View,
+    h: np.ndarray,
+    weight: np.ndarray,
+    selection: Selection,
+    mode: str,
+    threads: int | None,
+) -> np.ndarray:
+    """Projects the gas and deposits ``weight`` in one engine call (the
+    selection, the depth of the box and the image's edges applied there)."""
+    mask = None if selection is None else np.ascontiguousarray(select(snapshot, selection))
+    return _engine.render_view(
+        np.ascontiguousarray(snapshot.gas["pos"], dtype=np.float64),
+        np.ascontiguousarray(h, dtype=np.float64),
+        np.ascontiguousarray(weight, dtype=np.float64),
+        view.rotation.tolist(),
+        view.center.tolist(),
+        view.pixel_au,
+        view.width_px,
+        view.height_px,
+        0.5 * view.depth_au,
+        mode,
+        mask,
+        threads,
+    )
+
+
 def _smoothing_lengths(snapshot: Snapshot, threads: int | None) -> np.ndarray:
     if "h" in snapshot.gas:
         return snapshot.gas["h"]
@@ -100,15 +128,13 @@ def splatter(
             f"quantity: {quantity!r} is neither surface_density nor a gas array ({sorted(gas)})"
         )
     h = _smoothing_lengths(snapshot, threads)
-    u, v, keep = _in_view(snapshot, view, selection)
-    args = (u[keep], v[keep], h[keep] / view.pixel_au)
-    size = (view.width_px, view.height_px)
-    mass = gas["mass"][keep]
-    column = splat(*args, mass, *size, threads=threads) / view.pixel_au**2
+    mass = gas["mass"]
+    column = _render(snapshot, view, h, mass, selection, "splatter", threads)
+    column /= view.pixel_au**2
     if quantity == "surface_density":
         data, unit = column, "Msun/AU²"
     else:
-        weighted = splat(*args, mass * gas[quantity][keep], *size, threads=threads)
+        weighted = _render(snapshot, view, h, mass * gas[quantity], selection, "splatter", threads)
         with np.errstate(invalid="ignore", divide="ignore"):
             data = np.where(column > 0, weighted / (column * view.pixel_au**2), np.nan)
         unit = _unit(quantity)
@@ -174,13 +200,8 @@ def pointlike(
     gas = snapshot.gas
     if quantity not in gas or gas[quantity].ndim != 1:
         raise ValueError(f"quantity: {quantity!r} is not a scalar gas array ({sorted(gas)})")
-    u, v, keep = _in_view(snapshot, view, selection)
-    ones = np.ones(int(keep.sum()))
-    arrays = [
-        np.ascontiguousarray(a, dtype=np.float64)
-        for a in (u[keep], v[keep], ones, gas[quantity][keep])
-    ]
-    data = _engine.render_deposit(*arrays, view.width_px, view.height_px, "pointlike", None)
+    no_size = np.zeros(len(gas[quantity]))
+    data = _render(snapshot, view, no_size, gas[quantity], selection, "pointlike", None)
     return Image(
         data, view, quantity, _unit(quantity), scale, limits, _markers(snapshot) if markers else {}
     )

@@ -49,9 +49,10 @@ class Image:
     def automatic_limits(self) -> tuple[float, float]:
         """Linear: min to max; log: the max and the 1st percentile of positive
         values, at most four decades below it."""
-        finite = self.data[np.isfinite(self.data)]
         if self.scale == "log":
-            finite = finite[finite > 0]
+            finite = self.data[(self.data > 0) & (self.data < np.inf)]
+        else:
+            finite = self.data[np.isfinite(self.data)]
         if finite.size == 0:
             return (1.0, 10.0) if self.scale == "log" else (0.0, 1.0)
         high = float(finite.max())

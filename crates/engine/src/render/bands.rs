@@ -1,0 +1,225 @@
+//! Splatter's pixel loops: the particles of one band of image rows, each
+//! spread by its projected kernel (SPEC §9).
+//!
+//! The loops are compiled twice, for processors with AVX2 and for any;
+//! Rust never fuses multiplies and adds, and both evaluate the kernel with
+//! the same operations in the same order (`rows`), so both give the same
+//! bits.
+
+use super::rows;
+use super::{centres_within, ProjectedKernel};
+
+/// A particle as the pixel loops read it: u, v, h (pixels) and its weight.
+pub(super) type Splat = [f64; 4];
+
+/// Smoothing lengths (pixels) from which a particle's deposit is normalised
+/// by the kernel's integral π h² instead of the sum of its pixel weights:
+/// from h = 2.5 pixels the sum over pixel centres matches the integral to
+/// 1e-4 at any sub-pixel offset (the midpoint rule on a smooth kernel), so
+/// such a particle is deposited in one pass, without storing its weights.
+const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.5;
+
+/// One band of rows, `first_row` onwards, of an image `width` wide.
+pub(super) struct Band<'a> {
+    pub rows: &'a mut [f64],
+    pub width: usize,
+    pub first_row: i64,
+    pub last_row: i64,
+    /// Which band this is.
+    pub index: usize,
+}
+
+impl Band<'_> {
+    /// Adds the band's particles of every chunk (see `sort_into_bands`), in order.
+    pub(super) fn add_particles(&mut self, table: &ProjectedKernel, parts: &[Vec<Vec<Splat>>]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has just been found to support AVX2.
+            return unsafe { avx2::add_particles(self, table, parts) };
+        }
+        any::add_particles(self, table, parts);
+    }
+}
+
+/// The pixel loops, with the kernel evaluated along rows by `$along_row`,
+/// compiled with the target features listed.
+macro_rules! pixel_loops {
+    ($along_row:path $(, $feature:literal)?) => {
+        use super::*;
+
+        $(#[target_feature(enable = $feature)])?
+        pub(super) fn add_particles(band: &mut Band, table: &ProjectedKernel, parts: &[Vec<Vec<Splat>>]) {
+            let mut scratch: Vec<f32> = Vec::new();
+            let index = band.index;
+            for splat in parts.iter().flat_map(|part| &part[index]) {
+                add_particle(band, table, *splat, &mut scratch);
+            }
+        }
+
+        /// Adds a particle's weight spread by its kernel values at the pixel
+        /// centres within 2h, normalised by their sum over the whole
+        /// (unbounded) grid, or for h ≥ 2.5 pixels by the kernel's integral.
+        /// The values are computed on the rectangle of pixel centres within
+        /// 2h along each axis (zero beyond 2h), its rows padded for the
+        /// vector path, so that the loops have few branches.
+        $(#[target_feature(enable = $feature)])?
+        #[inline]
+        fn add_particle(band: &mut Band, table: &ProjectedKernel, particle: Splat, scratch: &mut Vec<f32>) {
+            let [u, v, h, weight] = particle;
+            let reach = 2.0 * h;
+            let ((i0, i1), (j0, j1)) = (centres_within(u, reach), centres_within(v, reach));
+            let by_integral = h >= NORMALISED_BY_INTEGRAL_FROM_H;
+            // The normalising sum needs every row, the integral only the band's.
+            let (j0, j1) = if by_integral {
+                (j0.max(band.first_row), j1.min(band.last_row - 1))
+            } else {
+                (j0, j1)
+            };
+            if i1 < i0 || j1 < j0 {
+                if !by_integral {
+                    add_to_own_pixel(band, particle);
+                }
+                return;
+            }
+            let count = (i1 - i0 + 1) as usize;
+            let (columns, rows) = (rows::padded_length(count), (j1 - j0 + 1) as usize);
+            if scratch.len() < columns * rows {
+                scratch.resize(columns * rows, 0.0);
+            }
+            let values = &mut scratch[..columns * rows];
+            let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
+            // The sum, in double precision, in partial sums per lane.
+            let mut lanes = [0.0; 4];
+            for (r, row_values) in values.chunks_exact_mut(columns).enumerate() {
+                let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
+                $along_row(table, row_values, du0, dv * dv, to_index);
+                if !by_integral {
+                    rows::add_to_lanes(&mut lanes, row_values);
+                }
+            }
+            let scale = if by_integral {
+                weight / (std::f64::consts::PI * h * h)
+            } else {
+                let total = rows::sum_of_lanes(lanes);
+                if total <= 0.0 {
+                    add_to_own_pixel(band, particle);
+                    return;
+                }
+                weight / total
+            };
+            let inside = j0 >= band.first_row
+                && j0 + rows as i64 <= band.last_row
+                && i0 >= 0
+                && i0 + columns as i64 <= band.width as i64;
+            if inside {
+                // The common case, without clipping: whole padded rows (the
+                // padding adds zeros).
+                let start = (j0 - band.first_row) as usize * band.width + i0 as usize;
+                for (r, row_values) in values.chunks_exact(columns).enumerate() {
+                    let pixels = &mut band.rows[start + r * band.width..][..columns];
+                    for (pixel, w) in pixels.iter_mut().zip(row_values) {
+                        *pixel += scale * f64::from(*w);
+                    }
+                }
+                return;
+            }
+            for (r, row_values) in values.chunks_exact(columns).enumerate() {
+                add_row(band, j0 + r as i64, i0, row_values, scale);
+            }
+        }
+
+        /// A particle without pixel centres within 2h: its whole weight to the pixel holding it.
+        $(#[target_feature(enable = $feature)])?
+        #[inline]
+        fn add_to_own_pixel(band: &mut Band, particle: Splat) {
+            let [u, v, _, weight] = particle;
+            let (row, first_column) = (v.floor() as i64, u.floor() as i64);
+            add_row(band, row, first_column, &[1.0], weight);
+        }
+
+        /// Adds `scale` × `values` to the pixels of `row` from `first_column`
+        /// on that lie in the band (values beyond 2h are 0 and add nothing).
+        $(#[target_feature(enable = $feature)])?
+        #[inline]
+        fn add_row(band: &mut Band, row: i64, first_column: i64, values: &[f32], scale: f64) {
+            if !(band.first_row..band.last_row).contains(&row) {
+                return;
+            }
+            let (width, count) = (band.width as i64, values.len() as i64);
+            let first = first_column.max(0);
+            let last = (first_column + count - 1).min(width - 1);
+            if last < first {
+                return;
+            }
+            let start = (row - band.first_row) as usize * band.width;
+            let pixels = &mut band.rows[start + first as usize..=start + last as usize];
+            let values = &values[(first - first_column) as usize..];
+            for (pixel, w) in pixels.iter_mut().zip(values) {
+                *pixel += scale * f64::from(*w);
+            }
+        }
+    };
+}
+
+mod any {
+    pixel_loops!(rows::along_row_any);
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    pixel_loops!(rows::along_row_avx2, "avx2");
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::render::{sort_into_bands, Seen, BAND};
+
+    /// Particles of every size against a pixel, some across the image's edges.
+    fn particles(n: usize) -> Vec<Splat> {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let h = 0.05 * (600.0f64).powf(uniform());
+                [uniform() * 140.0 - 10.0, uniform() * 140.0 - 10.0, h, uniform() + 0.1]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn vector_and_portable_loops_give_the_same_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this processor: only the portable loops exist here");
+            return;
+        }
+        let (width, height) = (120, 130);
+        let splats = particles(4000);
+        let parts = sort_into_bands(splats.len(), height, |k| Seen::Shown(splats[k])).unwrap();
+        let table = ProjectedKernel::get();
+        let image = |vector: bool| {
+            let mut image = vec![0.0; width * height];
+            for (index, rows) in image.chunks_mut(BAND * width).enumerate() {
+                let first_row = (index * BAND) as i64;
+                let last_row = first_row + (rows.len() / width) as i64;
+                let mut band = Band { rows, width, first_row, last_row, index };
+                if vector {
+                    // SAFETY: AVX2 was detected above.
+                    unsafe { avx2::add_particles(&mut band, table, &parts) };
+                } else {
+                    any::add_particles(&mut band, table, &parts);
+                }
+            }
+            image
+        };
+        let (vector, portable) = (image(true), image(false));
+        assert!(vector.iter().any(|&x| x > 0.0));
+        let same = vector.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "the AVX2 and portable pixel loops differ");
+    }
+}
