@@ -5,8 +5,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Highest order of moments, coefficients and local expansions (4: hexadecapole).
-const ORDER: usize = 4;
+/// Highest order of moments, coefficients and local expansions (5: beyond the hexadecapole).
+const ORDER: usize = 5;
 
 fn count_up_to(n: usize) -> usize {
     (n + 1) * (n + 2) * (n + 3) / 6
@@ -50,6 +50,15 @@ fn minus(k: [usize; 3], j: [usize; 3]) -> [usize; 3] {
     [k[0] - j[0], k[1] - j[1], k[2] - j[2]]
 }
 
+/// Joins `terms` with " + ", or "T::splat(0.0)" when there are none (generic code).
+fn typed_sum(terms: &[String]) -> String {
+    if terms.is_empty() {
+        "T::splat(0.0)".to_string()
+    } else {
+        terms.join(" + ")
+    }
+}
+
 /// Joins `terms` with " + ", or "0.0" when there are none.
 fn sum(terms: &[String]) -> String {
     if terms.is_empty() {
@@ -83,11 +92,15 @@ fn main() {
         e.iter().map(|k| format!("p0_{} * p1_{} * p2_{}", k[0], k[1], k[2])).collect();
     writeln!(w, "    [{}]\n}}", items.join(", ")).unwrap();
 
-    // Taylor coefficients of 1/r by the recurrence of Duan & Krasny (2001).
-    writeln!(w, "#[inline(always)]\nfn taylor_coefficients(r: [f64; 3]) -> [f64; N_MOMENTS] {{")
-        .unwrap();
-    writeln!(w, "    let inv_r2 = 1.0 / (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);").unwrap();
-    writeln!(w, "    let mut a = [0.0f64; N_MOMENTS];\n    a[0] = inv_r2.sqrt();").unwrap();
+    // Taylor coefficients of 1/r by the recurrence of Duan & Krasny (2001),
+    // for one cell (f64) or several side by side (Lanes).
+    writeln!(
+        w,
+        "#[inline(always)]\nfn taylor_coefficients<T: Real>(r: [T; 3]) -> [T; N_MOMENTS] {{"
+    )
+    .unwrap();
+    writeln!(w, "    let inv_r2 = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).recip();").unwrap();
+    writeln!(w, "    let mut a = [T::splat(0.0); N_MOMENTS];\n    a[0] = inv_r2.sqrt();").unwrap();
     for (p, k) in e.iter().enumerate().skip(1) {
         let d = degree(*k) as f64;
         let mut first = Vec::new();
@@ -108,9 +121,9 @@ fn main() {
         let second_weight = (d - 1.0) / d;
         writeln!(
             w,
-            "    a[{p}] = -({first_weight:?} * ({}) + {second_weight:?} * ({})) * inv_r2;",
-            sum(&first),
-            sum(&second)
+            "    a[{p}] = -(T::splat({first_weight:?}) * ({}) + T::splat({second_weight:?}) * ({})) * inv_r2;",
+            typed_sum(&first),
+            typed_sum(&second)
         )
         .unwrap();
     }
@@ -119,7 +132,7 @@ fn main() {
     // Moment-to-local: Λ_l −= Σ_k C(k + l, l) a_{k+l} M_k, |k| + |l| ≤ ORDER, |k| ≠ 1.
     writeln!(
         w,
-        "#[inline(always)]\nfn translate(local: &mut [f64; N_MOMENTS], a: &[f64; N_MOMENTS], m: &[f64; N_MOMENTS]) {{"
+        "#[inline(always)]\nfn translate<T: Real>(local: &mut [T; N_MOMENTS], a: &[T; N_MOMENTS], m: &[T; N_MOMENTS]) {{"
     )
     .unwrap();
     for (l, lk) in e.iter().enumerate() {
@@ -130,9 +143,9 @@ fn main() {
             }
             let total = [lk[0] + kk[0], lk[1] + kk[1], lk[2] + kk[2]];
             let c = multi_binomial(total, *lk);
-            terms.push(format!("{c:?} * a[{}] * m[{k}]", index_of(&e, total)));
+            terms.push(format!("T::splat({c:?}) * a[{}] * m[{k}]", index_of(&e, total)));
         }
-        writeln!(w, "    local[{l}] -= {};", sum(&terms)).unwrap();
+        writeln!(w, "    local[{l}] = local[{l}] - ({});", typed_sum(&terms)).unwrap();
     }
     writeln!(w, "}}").unwrap();
 

@@ -108,58 +108,66 @@ impl PairSums {
             let inv_r = _mm256_div_pd(one, r);
             let k_newton = _mm256_mul_pd(_mm256_mul_pd(inv_r, inv_r), inv_r);
             let phi_newton = _mm256_xor_pd(inv_r, sign);
-            // Softened branches, as in kernel.rs term by term.
-            let inv_eps = _mm256_div_pd(one, pair_eps);
-            let u = _mm256_mul_pd(r, inv_eps);
-            let inv_u = _mm256_mul_pd(pair_eps, inv_r);
-            let u2 = _mm256_mul_pd(u, u);
-            let u3 = _mm256_mul_pd(u2, u);
-            let f_inner = _mm256_add_pd(
-                _mm256_sub_pd(c(4.0 / 3.0), _mm256_mul_pd(c(1.2), u2)),
-                _mm256_mul_pd(_mm256_mul_pd(c(0.5), u2), u),
-            );
-            let f_outer = _mm256_sub_pd(
-                _mm256_sub_pd(
-                    _mm256_add_pd(
-                        _mm256_sub_pd(c(8.0 / 3.0), _mm256_mul_pd(c(3.0), u)),
-                        _mm256_mul_pd(c(1.2), u2),
-                    ),
-                    _mm256_mul_pd(u3, c(1.0 / 6.0)),
-                ),
-                _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(inv_u, inv_u), inv_u), c(1.0 / 15.0)),
-            );
-            let g_inner = _mm256_sub_pd(
-                _mm256_add_pd(
-                    _mm256_sub_pd(
-                        _mm256_mul_pd(c(2.0 / 3.0), u2),
-                        _mm256_mul_pd(_mm256_mul_pd(c(0.3), u2), u2),
-                    ),
-                    _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(c(0.1), u2), u2), u),
-                ),
-                c(1.4),
-            );
-            let g_outer = _mm256_add_pd(
-                _mm256_sub_pd(
+            let newtonian = _mm256_cmp_pd(r, _mm256_mul_pd(c(2.0), pair_eps), _CMP_GE_OQ);
+            // Pairs all beyond the softening reach (most, far from a group)
+            // skip the softened branches: the blend would discard them.
+            let (k, phi) = if _mm256_movemask_pd(newtonian) == 0b1111 {
+                (k_newton, phi_newton)
+            } else {
+                // Softened branches, as in kernel.rs term by term.
+                let inv_eps = _mm256_div_pd(one, pair_eps);
+                let u = _mm256_mul_pd(r, inv_eps);
+                let inv_u = _mm256_mul_pd(pair_eps, inv_r);
+                let u2 = _mm256_mul_pd(u, u);
+                let u3 = _mm256_mul_pd(u2, u);
+                let f_inner = _mm256_add_pd(
+                    _mm256_sub_pd(c(4.0 / 3.0), _mm256_mul_pd(c(1.2), u2)),
+                    _mm256_mul_pd(_mm256_mul_pd(c(0.5), u2), u),
+                );
+                let f_outer = _mm256_sub_pd(
                     _mm256_sub_pd(
                         _mm256_add_pd(
-                            _mm256_sub_pd(_mm256_mul_pd(c(4.0 / 3.0), u2), u3),
+                            _mm256_sub_pd(c(8.0 / 3.0), _mm256_mul_pd(c(3.0), u)),
+                            _mm256_mul_pd(c(1.2), u2),
+                        ),
+                        _mm256_mul_pd(u3, c(1.0 / 6.0)),
+                    ),
+                    _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(inv_u, inv_u), inv_u), c(1.0 / 15.0)),
+                );
+                let g_inner = _mm256_sub_pd(
+                    _mm256_add_pd(
+                        _mm256_sub_pd(
+                            _mm256_mul_pd(c(2.0 / 3.0), u2),
                             _mm256_mul_pd(_mm256_mul_pd(c(0.3), u2), u2),
                         ),
-                        _mm256_mul_pd(_mm256_mul_pd(u3, u2), c(1.0 / 30.0)),
+                        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(c(0.1), u2), u2), u),
                     ),
-                    c(1.6),
-                ),
-                _mm256_mul_pd(inv_u, c(1.0 / 15.0)),
-            );
-            let inner = _mm256_cmp_pd(u, one, _CMP_LT_OQ);
-            let f = _mm256_blendv_pd(f_outer, f_inner, inner);
-            let g = _mm256_blendv_pd(g_outer, g_inner, inner);
-            let e3 = _mm256_mul_pd(_mm256_mul_pd(inv_eps, inv_eps), inv_eps);
-            let k_soft = _mm256_mul_pd(e3, f);
-            let phi_soft = _mm256_mul_pd(inv_eps, g);
-            let newtonian = _mm256_cmp_pd(r, _mm256_mul_pd(c(2.0), pair_eps), _CMP_GE_OQ);
-            let k = _mm256_blendv_pd(k_soft, k_newton, newtonian);
-            let phi = _mm256_blendv_pd(phi_soft, phi_newton, newtonian);
+                    c(1.4),
+                );
+                let g_outer = _mm256_add_pd(
+                    _mm256_sub_pd(
+                        _mm256_sub_pd(
+                            _mm256_add_pd(
+                                _mm256_sub_pd(_mm256_mul_pd(c(4.0 / 3.0), u2), u3),
+                                _mm256_mul_pd(_mm256_mul_pd(c(0.3), u2), u2),
+                            ),
+                            _mm256_mul_pd(_mm256_mul_pd(u3, u2), c(1.0 / 30.0)),
+                        ),
+                        c(1.6),
+                    ),
+                    _mm256_mul_pd(inv_u, c(1.0 / 15.0)),
+                );
+                let inner = _mm256_cmp_pd(u, one, _CMP_LT_OQ);
+                let f = _mm256_blendv_pd(f_outer, f_inner, inner);
+                let g = _mm256_blendv_pd(g_outer, g_inner, inner);
+                let e3 = _mm256_mul_pd(_mm256_mul_pd(inv_eps, inv_eps), inv_eps);
+                let k_soft = _mm256_mul_pd(e3, f);
+                let phi_soft = _mm256_mul_pd(inv_eps, g);
+                (
+                    _mm256_blendv_pd(k_soft, k_newton, newtonian),
+                    _mm256_blendv_pd(phi_soft, phi_newton, newtonian),
+                )
+            };
             let m = _mm256_loadu_pd(s.mass.as_ptr().add(j));
             let mk = _mm256_mul_pd(m, k);
             ax = _mm256_sub_pd(ax, _mm256_mul_pd(mk, dx));

@@ -18,8 +18,10 @@ pub use frame::{Drift, Drifted, Fitted, Frame};
 use crate::multipole::Moments;
 use crate::particles::PointMasses;
 
-/// Default number of particles per leaf (bucket), as in the reference code.
-pub const DEFAULT_BUCKET_SIZE: usize = 8;
+/// Default number of particles per leaf (bucket): twice the reference code's
+/// 8, which measured faster for both the gravity walk and the neighbour
+/// searches (fewer, longer pair loops).
+pub const DEFAULT_BUCKET_SIZE: usize = 16;
 
 /// One cell of the tree: geometry, the particle slots it owns and its mass distribution.
 #[derive(Clone, Debug, Default)]
