@@ -13,11 +13,11 @@ from numpy.typing import ArrayLike
 from protodisk import _engine
 from protodisk._arrays import values, vectors
 
-#: Default opening angle θ (radians): a cell is used as an expansion when the
-#: cone from the target bucket holding it is narrower than θ.
+#: Default opening angle θ (radians): a cell S acts on a target node T through
+#: an expansion when B_S + ρ_T < 0.64 θ d (their extents and distance).
 DEFAULT_THETA: float = _engine.DEFAULT_THETA
 
-#: Order of the multipole expansion of each tree cell (4 = hexadecapole).
+#: Order of the multipole expansion of each tree cell (5: one beyond the hexadecapole).
 MULTIPOLE_ORDER: int = _engine.MULTIPOLE_ORDER
 
 _METHODS = ("tree", "direct")
