@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,6 @@ from protodisk.render.view import View
 SCALES = ("log", "linear")
 
 
-@dataclass
 class Image:
     """A rendered quantity on a view's pixels.
 
@@ -22,29 +20,43 @@ class Image:
         view: the view it was rendered through.
         quantity, unit: what the data are.
         scale: "log" or "linear" mapping to 8-bit values.
-        limits: (low, high) of the mapping; automatic when None.
+        limits: (low, high) of the mapping; automatic when None (computed
+            when first needed, so a render that only wants the floats does
+            not pay for them).
         markers: named points (AU) to mark, e.g. the star and the planets.
         arrows: rows (x_au, y_au, v_right, v_up) to draw as velocity arrows
             (see ``render.velocity_arrows``).
     """
 
-    data: np.ndarray
-    view: View
-    quantity: str
-    unit: str
-    scale: str = "log"
-    limits: tuple[float, float] | None = None
-    markers: dict[str, np.ndarray] = field(default_factory=dict)
-    arrows: np.ndarray | None = None
+    def __init__(
+        self,
+        data: np.ndarray,
+        view: View,
+        quantity: str,
+        unit: str,
+        scale: str = "log",
+        limits: tuple[float, float] | None = None,
+        markers: dict[str, np.ndarray] | None = None,
+        arrows: np.ndarray | None = None,
+    ) -> None:
+        if scale not in SCALES:
+            raise ValueError(f"scale: unknown scale {scale!r} (expected log or linear)")
+        if limits is not None:
+            low, high = limits
+            if not high > low or (scale == "log" and not low > 0):
+                raise ValueError(f"limits: {limits} do not suit a {scale} scale")
+        self.data, self.view, self.quantity, self.unit = data, view, quantity, unit
+        self.scale = scale
+        self._limits = None if limits is None else (float(limits[0]), float(limits[1]))
+        self.markers = {} if markers is None else markers
+        self.arrows = arrows
 
-    def __post_init__(self) -> None:
-        if self.scale not in SCALES:
-            raise ValueError(f"scale: unknown scale {self.scale!r} (expected log or linear)")
-        if self.limits is None:
-            self.limits = self.automatic_limits()
-        low, high = self.limits
-        if not high > low or (self.scale == "log" and not low > 0):
-            raise ValueError(f"limits: {self.limits} do not suit a {self.scale} scale")
+    @property
+    def limits(self) -> tuple[float, float]:
+        """(low, high) of the 8-bit mapping, in ``unit``."""
+        if self._limits is None:
+            self._limits = self.automatic_limits()
+        return self._limits
 
     def automatic_limits(self) -> tuple[float, float]:
         """Linear: min to max; log: the max and the 1st percentile of positive
