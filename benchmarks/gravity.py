@@ -8,7 +8,9 @@ direct summation, and of pytreegrav's quadrupole tree at the same θ, and
 the ratios of times measured in the same run. pytreegrav also runs at the
 smaller θ of ``--pytreegrav-thetas``, for a comparison at equal accuracy
 (the two codes define θ differently). The reference is direct summation up
-to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6.
+to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6. Last, the
+tree's time per particle on a uniform ball of each N (a shape that does not
+change with resolution, unlike the thin disk), against N log N.
 """
 
 from __future__ import annotations
@@ -119,6 +121,27 @@ def main() -> None:
                 )
         if n <= 100_000:
             print(f"{n:>9} ratio direct / protodisk time: {direct_s / tree_s:.1f}")
+    print("uniform ball (radius 10 AU, softening half the mean spacing): tree time per particle")
+    first = None
+    for n in args.sizes:
+        pos, mass, softening = uniform_ball(n)
+        _, ball_s = timed(gravity.accelerations, pos, mass, softening, threads=args.threads)
+        per_particle = ball_s / n
+        first = first or (n, per_particle)
+        log_growth = np.log(n) / np.log(first[0])
+        print(
+            f"{n:>9} {ball_s:>9.3f} s, {per_particle * 1e6:.2f} µs per particle "
+            f"({per_particle / first[1]:.2f}× the first; N log N alone: {log_growth:.2f}×)"
+        )
+
+
+def uniform_ball(n: int, radius: float = 10.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """N equal masses (1 Msun in all) uniform in a ball; softening half the mean spacing (AU)."""
+    rng = np.random.default_rng(1)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    pos = radius * rng.random(n)[:, None] ** (1 / 3) * direction
+    return pos, np.full(n, 1.0 / n), np.full(n, 0.5 * radius * n ** (-1 / 3))
 
 
 if __name__ == "__main__":
