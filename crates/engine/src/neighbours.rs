@@ -90,10 +90,11 @@ pub fn kth_neighbour_distance_near<F: Frame>(
     let tree = frame.tree();
     let x = frame.position(slot);
     let mut radius = guess;
+    let mut stack = Vec::with_capacity(64);
     loop {
         scratch.clear();
         let r2 = radius * radius;
-        let mut stack = vec![0u32];
+        stack.push(0u32);
         while let Some(id) = stack.pop() {
             if frame.box_distance2(x, id as usize) >= r2 {
                 continue;

@@ -161,7 +161,8 @@ impl System {
         let neighbours: Vec<Vec<u32>> = with_frame!(self, t, fitted, frame => gas
             .par_iter()
             .map(|&s| {
-                let mut list = Vec::new();
+                // Room for the usual count, so that the list is not regrown while filled.
+                let mut list = Vec::with_capacity(2 * self.physics.sph.n_neighbours);
                 mutual_ball(frame, s as usize, &self.gas_fields.h, &self.reach_max, &mut list);
                 list
             })
