@@ -34,6 +34,16 @@ def test_splatter_conserves_each_particles_mass(support_px):
         assert image.sum() == pytest.approx(2.5, rel=1e-3)
 
 
+@pytest.mark.parametrize("h_px", [1.2, 2.0, 6.0, 40.0])
+def test_a_particle_cut_by_the_image_edge_deposits_the_part_inside(h_px):
+    # The same particle in a large image and in a small one that sees its
+    # corner (the kernel is evaluated in single precision: rtol 2e-6).
+    whole = render.splat([100.3], [90.6], [h_px], [1.0], 200, 200)
+    corner = render.splat([100.3 - 99], [90.6 - 89], [h_px], [1.0], 20, 16)
+    np.testing.assert_allclose(corner, whole[89:105, 99:119], rtol=2e-6, atol=1e-15)
+    assert corner.sum() < 0.99 * whole.sum()
+
+
 def slab(spacing=0.1, size=(4.0, 4.0, 1.0), density=3.0):
     axes = [np.arange(0.5 * spacing, s, spacing) - s / 2 for s in size]
     pos = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T.copy()

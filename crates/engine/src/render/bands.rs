@@ -69,11 +69,14 @@ macro_rules! pixel_loops {
             let reach = 2.0 * h;
             let ((i0, i1), (j0, j1)) = (centres_within(u, reach), centres_within(v, reach));
             let by_integral = h >= NORMALISED_BY_INTEGRAL_FROM_H;
-            // The normalising sum needs every row, the integral only the band's.
-            let (j0, j1) = if by_integral {
-                (j0.max(band.first_row), j1.min(band.last_row - 1))
+            // The normalising sum needs every pixel, the integral only the
+            // band's (a view zoomed into the disk has particles far larger
+            // than the image).
+            let ((i0, i1), (j0, j1)) = if by_integral {
+                let last_column = band.width as i64 - 1;
+                ((i0.max(0), i1.min(last_column)), (j0.max(band.first_row), j1.min(band.last_row - 1)))
             } else {
-                (j0, j1)
+                ((i0, i1), (j0, j1))
             };
             if i1 < i0 || j1 < j0 {
                 if !by_integral {
