@@ -85,11 +85,11 @@ macro_rules! pixel_loops {
                 return;
             }
             let count = (i1 - i0 + 1) as usize;
-            let (columns, rows) = (rows::padded_length(count), (j1 - j0 + 1) as usize);
-            if scratch.len() < columns * rows {
-                scratch.resize(columns * rows, 0.0);
+            let (columns, row_count) = (rows::padded_length(count), (j1 - j0 + 1) as usize);
+            if scratch.len() < columns * row_count {
+                scratch.resize(columns * row_count, 0.0);
             }
-            let values = &mut scratch[..columns * rows];
+            let values = &mut scratch[..columns * row_count];
             let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
             // The sum, in double precision, in partial sums per lane.
             let mut lanes = [0.0; 4];
@@ -111,7 +111,7 @@ macro_rules! pixel_loops {
                 weight / total
             };
             let inside = j0 >= band.first_row
-                && j0 + rows as i64 <= band.last_row
+                && j0 + row_count as i64 <= band.last_row
                 && i0 >= 0
                 && i0 + columns as i64 <= band.width as i64;
             if inside {

@@ -7,8 +7,8 @@
 use super::{ProjectedKernel, Q2_POINTS};
 
 /// Pixels evaluated at a time on the vector path; rows handed to the
-/// evaluations are padded to a multiple of it by `padded_length` (the
-/// padding lies beyond 2h and gets 0).
+/// evaluations are padded to a multiple of it by `padded_length` (padding
+/// beyond 2h gets 0; padding beyond the image's edge is never deposited).
 const LANES: usize = 8;
 
 /// The length a row of `count` pixels is evaluated over.
