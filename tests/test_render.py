@@ -104,6 +104,12 @@ def test_pointlike_takes_the_maximum_and_pixel_zero_is_upper_left():
     assert image.data[0, 0] == 30.0  # upper left: x < 0, y > 0; the larger value wins
     assert image.data[3, 3] == 7.0  # lower right
     assert np.isnan(image.data[0, 3])
+    snap.gas["temperature"][1] = 0.0
+    snap.gas["temperature"][0] = -1.0
+    zero = render.pointlike(
+        snap, render.View.face_on(width_au=4.0, pixels=4), "temperature", scale="linear"
+    )
+    assert zero.data[0, 0] == 0.0  # a value of zero is drawn, not left empty
 
 
 def test_face_on_ic_disk_is_azimuthally_symmetric_and_edge_on_thin():

@@ -208,16 +208,18 @@ impl Camera {
         Ok(())
     }
 
-    /// Particle k as the pixel loops see it: shown, or hidden when not
-    /// selected, outside the box's depth or unable to reach the image.
+    /// Particle k as the deposition sees it: shown, or hidden when not
+    /// selected, outside the box's depth or unable to reach the image. For
+    /// splatter (`splatter` true) h must be positive, and particles of weight
+    /// 0 are hidden too (they would add nothing); pointlike shows them.
     #[inline]
-    fn see(&self, scene: &Scene<'_>, k: usize, needs_h: bool) -> Seen {
+    fn see(&self, scene: &Scene<'_>, k: usize, splatter: bool) -> Seen {
         let (x, h, weight) = (scene.position[k], scene.h[k], scene.weight[k]);
-        let valid_h = !needs_h || (h.is_finite() && h > 0.0);
+        let valid_h = !splatter || (h.is_finite() && h > 0.0);
         if !(x.iter().all(|c| c.is_finite()) && weight.is_finite() && valid_h) {
             return Seen::Invalid;
         }
-        if scene.selected.is_some_and(|mask| !mask[k]) || weight == 0.0 {
+        if scene.selected.is_some_and(|mask| !mask[k]) || (splatter && weight == 0.0) {
             return Seen::Hidden;
         }
         let (r, c, per_au) = (&self.rotation, self.centre, 1.0 / self.pixel_au);
