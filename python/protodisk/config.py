@@ -11,7 +11,7 @@ import difflib
 import math
 import sys
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -139,17 +139,7 @@ class RunFile(BaseModel):
     @classmethod
     def load(cls, path: str | Path) -> RunFile:
         """Reads and validates a TOML run file."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such run file") from None
-        except tomllib.TOMLDecodeError as error:
-            raise ConfigError(f"{path}: not valid TOML ({error})") from None
-        try:
-            return cls.model_validate(data)
-        except ValidationError as error:
-            raise ConfigError(f"{path}: {describe(error, cls)}") from None
+        return load_toml(path, cls, "run file")
 
 
 def fields_at(model: type[BaseModel], location: tuple) -> list[str]:
@@ -171,6 +161,25 @@ def closest_hint(name: str, valid: list[str]) -> str:
     """ "; did you mean 'x'?" for the valid name closest to ``name``, or ""."""
     close = difflib.get_close_matches(name, valid, n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+Model = TypeVar("Model", bound=BaseModel)
+
+
+def load_toml(path: str | Path, model: type[Model], kind: str) -> Model:
+    """Reads a TOML file and validates it as ``model``; every failure is a
+    ConfigError naming the file (``kind``: what it is, for the message)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {kind}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    try:
+        return model.model_validate(data)
+    except ValidationError as error:
+        raise ConfigError(f"{path}: {describe(error, model)}") from None
 
 
 def describe(error: ValidationError, model: type[BaseModel]) -> str:

@@ -38,12 +38,7 @@ import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from protodisk.config import ConfigError, RunFile, closest_hint, describe, fields_at
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from protodisk.config import ConfigError, RunFile, closest_hint, describe, fields_at, load_toml
 
 log = logging.getLogger(__name__)
 
@@ -163,16 +158,7 @@ class Suite:
 def load_suite(path: str | Path) -> Suite:
     """Reads a suite file and expands and validates every run; errors name the problem."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such suite file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
-    try:
-        spec = SuiteFile.model_validate(data)
-    except ValidationError as error:
-        raise ConfigError(f"{path}: {describe(error, SuiteFile)}") from None
+    spec = load_toml(path, SuiteFile, "suite file")
     base_path = (path.parent / spec.base).resolve()
     base = RunFile.load(base_path)
     columns = {}

@@ -260,6 +260,24 @@ fn cooled_internal_energy<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// The render rules of SPEC §9, by the name the Python side passes.
+enum Deposition {
+    Splatter,
+    Pointlike,
+}
+
+impl Deposition {
+    fn named(mode: &str) -> PyResult<Deposition> {
+        match mode {
+            "splatter" => Ok(Deposition::Splatter),
+            "pointlike" => Ok(Deposition::Pointlike),
+            other => Err(InvalidArgumentError::new_err(format!(
+                "mode: unknown deposition {other:?} (expected \"splatter\" or \"pointlike\")"
+            ))),
+        }
+    }
+}
+
 /// Deposits projected particles (pixel units) into a (height, width) image.
 #[pyfunction]
 #[pyo3(signature = (u, v, h, weight, width, height, mode, threads=None))]
@@ -281,16 +299,11 @@ fn render_deposit<'py>(
         h: as_values(&h, "h")?,
         weight: as_values(&weight, "weight")?,
     };
-    let image = match mode {
-        "splatter" => py.detach(|| {
+    let image = match Deposition::named(mode)? {
+        Deposition::Splatter => py.detach(|| {
             with_threads(threads, || engine::render::splatter(&projected, width, height))
         })?,
-        "pointlike" => engine::render::pointlike(&projected, width, height),
-        other => {
-            return Err(InvalidArgumentError::new_err(format!(
-                "mode: unknown deposition {other:?} (expected \"splatter\" or \"pointlike\")"
-            )))
-        }
+        Deposition::Pointlike => engine::render::pointlike(&projected, width, height),
     }
     .map_err(to_py_err)?;
     image.into_pyarray(py).reshape([height, width])
@@ -329,14 +342,9 @@ fn render_view<'py>(
         None => None,
     };
     let scene = engine::render::Scene { position: pos, h, weight, selected: mask };
-    let image = match mode {
-        "splatter" => py.detach(|| with_threads(threads, || camera.splatter(&scene)))?,
-        "pointlike" => camera.pointlike(&scene),
-        other => {
-            return Err(InvalidArgumentError::new_err(format!(
-                "mode: unknown deposition {other:?} (expected \"splatter\" or \"pointlike\")"
-            )))
-        }
+    let image = match Deposition::named(mode)? {
+        Deposition::Splatter => py.detach(|| with_threads(threads, || camera.splatter(&scene)))?,
+        Deposition::Pointlike => camera.pointlike(&scene),
     }
     .map_err(to_py_err)?;
     image.into_pyarray(py).reshape([height, width])

@@ -7,7 +7,7 @@
 //! bits.
 
 use super::rows;
-use super::{centres_within, ProjectedKernel};
+use super::{centres_within, ProjectedKernel, BAND};
 
 /// A particle as the pixel loops read it: u, v, h (pixels) and its weight.
 pub(super) type Splat = [f64; 4];
@@ -25,8 +25,6 @@ pub(super) struct Band<'a> {
     pub width: usize,
     pub first_row: i64,
     pub last_row: i64,
-    /// Which band this is.
-    pub index: usize,
 }
 
 impl Band<'_> {
@@ -50,7 +48,7 @@ macro_rules! pixel_loops {
         $(#[target_feature(enable = $feature)])?
         pub(super) fn add_particles(band: &mut Band, table: &ProjectedKernel, parts: &[Vec<Vec<Splat>>]) {
             let mut scratch: Vec<f32> = Vec::new();
-            let index = band.index;
+            let index = band.first_row as usize / BAND;
             for splat in parts.iter().flat_map(|part| &part[index]) {
                 add_particle(band, table, *splat, &mut scratch);
             }
@@ -210,7 +208,7 @@ mod tests {
             for (index, rows) in image.chunks_mut(BAND * width).enumerate() {
                 let first_row = (index * BAND) as i64;
                 let last_row = first_row + (rows.len() / width) as i64;
-                let mut band = Band { rows, width, first_row, last_row, index };
+                let mut band = Band { rows, width, first_row, last_row };
                 if vector {
                     // SAFETY: AVX2 was detected above.
                     unsafe { avx2::add_particles(&mut band, table, &parts) };

@@ -366,7 +366,7 @@ fn splatter_bands(parts: &[Vec<Vec<Splat>>], width: usize, height: usize) -> Vec
     image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, rows)| {
         let first_row = (band * BAND) as i64;
         let last_row = first_row + (rows.len() / width) as i64;
-        let mut band = Band { rows, width, first_row, last_row, index: band };
+        let mut band = Band { rows, width, first_row, last_row };
         band.add_particles(table, parts);
     });
     image
