@@ -7,7 +7,7 @@
 //! bits.
 
 use super::rows;
-use super::{centres_within, ProjectedKernel, BAND};
+use super::{centres_within, ChunkBands, ProjectedKernel, BAND};
 
 /// A particle as the pixel loops read it: u, v, h (pixels) and its weight.
 pub(super) type Splat = [f64; 4];
@@ -21,7 +21,7 @@ const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.5;
 
 /// One band of rows, `first_row` onwards, of an image `width` wide.
 pub(super) struct Band<'a> {
-    pub rows: &'a mut [f64],
+    pub rows: &'a mut [f32],
     pub width: usize,
     pub first_row: i64,
     pub last_row: i64,
@@ -29,7 +29,7 @@ pub(super) struct Band<'a> {
 
 impl Band<'_> {
     /// Adds the band's particles of every chunk (see `sort_into_bands`), in order.
-    pub(super) fn add_particles(&mut self, table: &ProjectedKernel, parts: &[Vec<Vec<Splat>>]) {
+    pub(super) fn add_particles(&mut self, table: &ProjectedKernel, parts: &[ChunkBands]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has just been found to support AVX2.
@@ -46,11 +46,13 @@ macro_rules! pixel_loops {
         use super::*;
 
         $(#[target_feature(enable = $feature)])?
-        pub(super) fn add_particles(band: &mut Band, table: &ProjectedKernel, parts: &[Vec<Vec<Splat>>]) {
+        pub(super) fn add_particles(band: &mut Band, table: &ProjectedKernel, parts: &[ChunkBands]) {
             let mut scratch: Vec<f32> = Vec::new();
             let index = band.first_row as usize / BAND;
-            for splat in parts.iter().flat_map(|part| &part[index]) {
-                add_particle(band, table, *splat, &mut scratch);
+            for part in parts {
+                for splat in part.band(index) {
+                    add_particle(band, table, *splat, &mut scratch);
+                }
             }
         }
 
@@ -89,25 +91,21 @@ macro_rules! pixel_loops {
             }
             let values = &mut scratch[..columns * row_count];
             let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
-            // The sum, in double precision, in partial sums per lane.
-            let mut lanes = [0.0; 4];
+            let mut sums = [0.0; rows::LANES];
             for (r, row_values) in values.chunks_exact_mut(columns).enumerate() {
                 let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
-                $along_row(table, row_values, du0, dv * dv, to_index);
-                if !by_integral {
-                    rows::add_to_lanes(&mut lanes, row_values);
-                }
+                $along_row(table, row_values, du0, dv * dv, to_index, &mut sums);
             }
             let scale = if by_integral {
                 weight / (std::f64::consts::PI * h * h)
             } else {
-                let total = rows::sum_of_lanes(lanes);
+                let total = rows::sum_of_lanes(sums);
                 if total <= 0.0 {
                     add_to_own_pixel(band, particle);
                     return;
                 }
                 weight / total
-            };
+            } as f32;
             let inside = j0 >= band.first_row
                 && j0 + row_count as i64 <= band.last_row
                 && i0 >= 0
@@ -119,7 +117,7 @@ macro_rules! pixel_loops {
                 for (r, row_values) in values.chunks_exact(columns).enumerate() {
                     let pixels = &mut band.rows[start + r * band.width..][..columns];
                     for (pixel, w) in pixels.iter_mut().zip(row_values) {
-                        *pixel += scale * f64::from(*w);
+                        *pixel += scale * *w;
                     }
                 }
                 return;
@@ -135,14 +133,14 @@ macro_rules! pixel_loops {
         fn add_to_own_pixel(band: &mut Band, particle: Splat) {
             let [u, v, _, weight] = particle;
             let (row, first_column) = (v.floor() as i64, u.floor() as i64);
-            add_row(band, row, first_column, &[1.0], weight);
+            add_row(band, row, first_column, &[1.0], weight as f32);
         }
 
         /// Adds `scale` × `values` to the pixels of `row` from `first_column`
         /// on that lie in the band (values beyond 2h are 0 and add nothing).
         $(#[target_feature(enable = $feature)])?
         #[inline]
-        fn add_row(band: &mut Band, row: i64, first_column: i64, values: &[f32], scale: f64) {
+        fn add_row(band: &mut Band, row: i64, first_column: i64, values: &[f32], scale: f32) {
             if !(band.first_row..band.last_row).contains(&row) {
                 return;
             }
@@ -156,7 +154,7 @@ macro_rules! pixel_loops {
             let pixels = &mut band.rows[start + first as usize..=start + last as usize];
             let values = &values[(first - first_column) as usize..];
             for (pixel, w) in pixels.iter_mut().zip(values) {
-                *pixel += scale * f64::from(*w);
+                *pixel += scale * *w;
             }
         }
     };

@@ -10,12 +10,14 @@
 //! kernel's integral, which that sum then matches to 1e-4), so its whole
 //! mass lands on the grid whatever its size against a pixel. Images are
 //! summed in bands of rows (`bands`), each band by one thread in particle
-//! order: the same bits for any thread count.
+//! order: the same bits for any thread count. The sums are in single
+//! precision (a relative rounding of 6e-8 per particle added to a pixel,
+//! far below what a picture shows) and the image is returned in double.
 
 mod bands;
 mod rows;
 
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 use bands::{Band, Splat};
 
@@ -59,10 +61,10 @@ pub struct ProjectedKernel {
     /// the pixel loops: linear interpolation there needs no square root.
     pub(super) per_q2: f64,
     /// In single precision (ample for pictures; the pixel loops run eight
-    /// pixels at a time in it): each point's value, and the step to the next
-    /// (0 at the end, where the kernel is 0).
-    by_q2: Box<[f32; Q2_POINTS]>,
-    step_q2: Box<[f32; Q2_POINTS]>,
+    /// pixels at a time in it): each point's value and the step to the next
+    /// (0 at the end, where the kernel is 0), side by side so that the vector
+    /// path fetches both in one 64-bit load.
+    by_q2: Box<[[f32; 2]; Q2_POINTS]>,
 }
 
 /// Points of the table in q² over [0, 4].
@@ -93,14 +95,13 @@ impl ProjectedKernel {
             values,
             second,
             per_q2: (Q2_POINTS - 1) as f64 / 4.0,
-            by_q2: Box::new([0.0; Q2_POINTS]),
-            step_q2: Box::new([0.0; Q2_POINTS]),
+            by_q2: Box::new([[0.0; 2]; Q2_POINTS]),
         };
         for i in 0..Q2_POINTS {
-            table.by_q2[i] = table.at((i as f64 / table.per_q2).sqrt()) as f32;
+            table.by_q2[i][0] = table.at((i as f64 / table.per_q2).sqrt()) as f32;
         }
         for i in 0..Q2_POINTS - 1 {
-            table.step_q2[i] = table.by_q2[i + 1] - table.by_q2[i];
+            table.by_q2[i][1] = table.by_q2[i + 1][0] - table.by_q2[i][0];
         }
         table
     }
@@ -118,7 +119,8 @@ impl ProjectedKernel {
         let x = x.min((Q2_POINTS - 1) as f32);
         let i = x as usize;
         let t = x - i as f32;
-        self.by_q2[i] + t * self.step_q2[i]
+        let [value, step] = self.by_q2[i];
+        value + t * step
     }
 
     /// The shared table.
@@ -212,7 +214,7 @@ impl Camera {
     /// selected, outside the box's depth or unable to reach the image. For
     /// splatter (`splatter` true) h must be positive, and particles of weight
     /// 0 are hidden too (they would add nothing); pointlike shows them.
-    #[inline]
+    #[inline(always)]
     fn see(&self, scene: &Scene<'_>, k: usize, splatter: bool) -> Seen {
         let (x, h, weight) = (scene.position[k], scene.h[k], scene.weight[k]);
         let valid_h = !splatter || (h.is_finite() && h > 0.0);
@@ -222,22 +224,32 @@ impl Camera {
         if scene.selected.is_some_and(|mask| !mask[k]) || (splatter && weight == 0.0) {
             return Seen::Hidden;
         }
-        let (r, c, per_au) = (&self.rotation, self.centre, 1.0 / self.pixel_au);
-        let d = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
-        let local = |row: &[f64; 3]| row[0] * d[0] + row[1] * d[1] + row[2] * d[2];
-        if local(&r[2]).abs() > self.half_depth_au {
+        if self.local(x, 2).abs() > self.half_depth_au {
             return Seen::Hidden;
         }
-        let (width, height) = (self.width as f64, self.height as f64);
-        let u = local(&r[0]) * per_au + 0.5 * width;
-        let v = 0.5 * height - local(&r[1]) * per_au;
-        let h = h * per_au;
-        let reach = 2.0 * h + 1.0;
+        let splat @ [u, v, h, _] = self.project(scene, k);
+        let (width, height, reach) = (self.width as f64, self.height as f64, 2.0 * h + 1.0);
         if u + reach >= 0.0 && u - reach <= width && v + reach >= 0.0 && v - reach <= height {
-            Seen::Shown([u, v, h, weight])
+            Seen::Shown(splat)
         } else {
             Seen::Hidden
         }
+    }
+
+    /// Coordinate `axis` of the view's frame (right, up, towards the viewer; AU) of point x.
+    #[inline(always)]
+    fn local(&self, x: [f64; 3], axis: usize) -> f64 {
+        let (row, c) = (&self.rotation[axis], self.centre);
+        row[0] * (x[0] - c[0]) + row[1] * (x[1] - c[1]) + row[2] * (x[2] - c[2])
+    }
+
+    /// Particle k in the image: position and h in pixels, and its weight.
+    #[inline(always)]
+    fn project(&self, scene: &Scene<'_>, k: usize) -> Splat {
+        let (x, per_au) = (scene.position[k], 1.0 / self.pixel_au);
+        let u = self.local(x, 0) * per_au + 0.5 * self.width as f64;
+        let v = 0.5 * self.height as f64 - self.local(x, 1) * per_au;
+        [u, v, scene.h[k] * per_au, scene.weight[k]]
     }
 
     /// The error for the first invalid particle of `scene`.
@@ -259,7 +271,7 @@ impl Camera {
         let n = scene.position.len();
         let parts = sort_into_bands(n, self.height, |k| self.see(scene, k, true))
             .map_err(|k| self.invalid(scene, k))?;
-        Ok(splatter_bands(&parts, self.width, self.height))
+        Ok(splatter_bands(parts, self.width, self.height))
     }
 
     /// Pointlike (see `pointlike`) of the particles of `scene` through the camera.
@@ -311,20 +323,51 @@ pub(super) fn centres_within(centre: f64, reach: f64) -> (i64, i64) {
 /// Rows of the image each thread sums on its own.
 const BAND: usize = 64;
 
-/// For each chunk of particles (in order) and each band of rows, the
-/// particles of the chunk that touch the band, in particle order: each band
-/// then reads its particles from contiguous memory. `see(k)` says how the
-/// pixel loops see particle k; the first invalid one is returned as Err.
+/// The particles of one chunk (in order) that touch each band of rows, each
+/// band's contiguous: band b's are `splats[starts[b]..starts[b + 1]]`.
+pub(super) struct ChunkBands {
+    splats: Vec<Splat>,
+    starts: Vec<usize>,
+}
+
+impl ChunkBands {
+    /// The chunk's particles touching band `band`, in particle order.
+    pub(super) fn band(&self, band: usize) -> &[Splat] {
+        &self.splats[self.starts[band]..self.starts[band + 1]]
+    }
+}
+
+/// The sorted particles' memory, kept from one image to the next: a view
+/// drawn again and again (the viewer, a movie) then reuses it rather than
+/// taking fresh pages from the system, which costs about a tenth of a
+/// 500² image of 1e6 particles.
+static SPARE_SPLATS: Mutex<Vec<Vec<Splat>>> = Mutex::new(Vec::new());
+
+/// An empty vector, with the capacity of one kept from an earlier image if any.
+fn spare_splats() -> Vec<Splat> {
+    let mut splats = SPARE_SPLATS.lock().ok().and_then(|mut spare| spare.pop()).unwrap_or_default();
+    splats.clear();
+    splats
+}
+
+/// A shown particle and the first and last bands its rows reach.
+type Placed = (Splat, u32, u32);
+
+/// For each chunk of particles (in order), its particles sorted by band of
+/// rows (a counting sort): each band then reads its particles from
+/// contiguous memory, in particle order. `see(k)` says how the pixel loops
+/// see particle k; the first invalid one is returned as Err.
 fn sort_into_bands(
     n: usize,
     height: usize,
     see: impl Fn(usize) -> Seen + Sync,
-) -> std::result::Result<Vec<Vec<Vec<Splat>>>, usize> {
+) -> std::result::Result<Vec<ChunkBands>, usize> {
     let bands = height.div_ceil(BAND);
     let parts: Vec<_> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
-        .map(|chunk| {
-            let mut members = vec![Vec::new(); bands];
+        .map_init(Vec::<Placed>::new, |placed, chunk| {
+            placed.clear();
+            let mut starts = vec![0; bands + 1];
             for k in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
                 let splat = match see(k) {
                     Seen::Shown(splat) => splat,
@@ -333,12 +376,26 @@ fn sort_into_bands(
                 };
                 // A particle without pixel centres in reach still fills its own pixel.
                 if let Some((j0, j1)) = rows_touched(splat[1], (2.0 * splat[2]).max(0.5), height) {
-                    for band in members.iter_mut().take(j1 / BAND + 1).skip(j0 / BAND) {
-                        band.push(splat);
+                    let (first, last) = (j0 / BAND, j1 / BAND);
+                    for count in &mut starts[first + 1..=last + 1] {
+                        *count += 1;
                     }
+                    placed.push((splat, first as u32, last as u32));
                 }
             }
-            Ok(members)
+            for b in 0..bands {
+                starts[b + 1] += starts[b];
+            }
+            let mut next = starts.clone();
+            let mut splats = spare_splats();
+            splats.resize(starts[bands], [0.0; 4]);
+            for &(splat, first, last) in placed.iter() {
+                for slot in &mut next[first as usize..=last as usize] {
+                    splats[*slot] = splat;
+                    *slot += 1;
+                }
+            }
+            Ok(ChunkBands { splats, starts })
         })
         .collect();
     parts.into_iter().collect()
@@ -360,22 +417,29 @@ fn rows_touched(v: f64, reach: f64, height: usize) -> Option<(usize, usize)> {
 
 /// The image of the particles sorted into bands, each band summed by one
 /// thread in particle order: the same bits for any number of threads.
-fn splatter_bands(parts: &[Vec<Vec<Splat>>], width: usize, height: usize) -> Vec<f64> {
+fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f64> {
     let table = ProjectedKernel::get();
     let mut image = vec![0.0; width * height];
-    image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, rows)| {
+    image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, pixels)| {
         let first_row = (band * BAND) as i64;
-        let last_row = first_row + (rows.len() / width) as i64;
-        let mut band = Band { rows, width, first_row, last_row };
-        band.add_particles(table, parts);
+        let last_row = first_row + (pixels.len() / width) as i64;
+        let mut rows = vec![0.0; pixels.len()];
+        let mut band = Band { rows: &mut rows, width, first_row, last_row };
+        band.add_particles(table, &parts);
+        for (pixel, sum) in pixels.iter_mut().zip(rows) {
+            *pixel = f64::from(sum);
+        }
     });
+    if let Ok(mut spare) = SPARE_SPLATS.lock() {
+        *spare = parts.into_iter().map(|part| part.splats).collect();
+    }
     image
 }
 
 /// Splatter: the image (height × width, row-major, top row first) of
 /// Σ_particles weight × (normalised projected kernel) per pixel; each
 /// particle's `weight` is spread over the grid so that its sum over the
-/// (unbounded) grid is the weight (exactly, or to 1e-4 for particles of
+/// (unbounded) grid is the weight (to single-precision rounding, or to 1e-4 for particles of
 /// h ≥ 2.5 pixels), and only the part falling outside the image is lost.
 /// Particles whose 2h circle holds no pixel centre put their whole weight
 /// into the pixel that contains them.
@@ -389,7 +453,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
         weight => Seen::Shown([p.u[k], p.v[k], p.h[k], weight]),
     })
     .expect("check has validated every particle");
-    Ok(splatter_bands(&parts, width, height))
+    Ok(splatter_bands(parts, width, height))
 }
 
 /// Pointlike: each particle's `weight` into the pixel containing it; the
