@@ -7,38 +7,55 @@
 //!   the force factor f(u) and the potential factor g(u) with u = r/ε, so that
 //!   a = −G m r/ε³ f(u) and φ = G m/ε g(u); Newtonian beyond u = 2.
 
-use std::f64::consts::PI;
+use std::f64::consts::FRAC_1_PI;
+
+/// The SPH cubic spline at one smoothing length, its factors (1/h, 1/(π h³))
+/// computed once for the many separations of a neighbour sum.
+#[derive(Clone, Copy, Debug)]
+pub struct SphKernel {
+    inv_h: f64,
+    norm: f64,
+}
+
+impl SphKernel {
+    /// The kernel for smoothing length `h`.
+    #[inline]
+    pub fn new(h: f64) -> SphKernel {
+        let inv_h = 1.0 / h;
+        SphKernel { inv_h, norm: inv_h * inv_h * inv_h * FRAC_1_PI }
+    }
+
+    /// W(r) in 1/length³ and dW/dr in 1/length⁴ (≤ 0 everywhere) at separation `r`.
+    ///
+    /// The gradient with respect to the first particle is ∇_a W = dW/dr · r_ab/|r_ab|.
+    #[inline]
+    pub fn value_and_slope(&self, r: f64) -> (f64, f64) {
+        let q = r * self.inv_h;
+        let slope_norm = self.norm * self.inv_h;
+        if q < 1.0 {
+            (
+                self.norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q),
+                slope_norm * (-3.0 * q + 2.25 * q * q),
+            )
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            (self.norm * 0.25 * t * t * t, slope_norm * (-0.75 * t * t))
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
 
 /// SPH kernel W(r, h) in 1/length³; `r` the separation, `h` the smoothing length.
 #[inline]
 pub fn sph_kernel(r: f64, h: f64) -> f64 {
-    let q = r / h;
-    let norm = 1.0 / (PI * h * h * h);
-    if q < 1.0 {
-        norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    } else if q < 2.0 {
-        let t = 2.0 - q;
-        norm * 0.25 * t * t * t
-    } else {
-        0.0
-    }
+    SphKernel::new(h).value_and_slope(r).0
 }
 
 /// Radial derivative dW/dr of the SPH kernel, in 1/length⁴ (≤ 0 everywhere).
-///
-/// The gradient with respect to the first particle is ∇_a W = dW/dr · r_ab/|r_ab|.
 #[inline]
 pub fn sph_kernel_dw_dr(r: f64, h: f64) -> f64 {
-    let q = r / h;
-    let norm = 1.0 / (PI * h * h * h * h);
-    if q < 1.0 {
-        norm * (-3.0 * q + 2.25 * q * q)
-    } else if q < 2.0 {
-        let t = 2.0 - q;
-        norm * (-0.75 * t * t)
-    } else {
-        0.0
-    }
+    SphKernel::new(h).value_and_slope(r).1
 }
 
 #[inline(always)]

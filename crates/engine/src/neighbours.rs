@@ -6,7 +6,7 @@ use std::collections::BinaryHeap;
 use crate::tree::Frame;
 
 #[inline]
-fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
@@ -126,7 +126,8 @@ pub fn kth_neighbour_distance_near<F: Frame>(
     }
 }
 
-/// Slots of every particle b with |x_a − x_b| < 2 max(h_a, h_b), in slot order.
+/// Every particle b with |x_a − x_b| < 2 max(h_a, h_b) and its squared
+/// distance, in slot order (see `within_either_reach`).
 ///
 /// `smoothing` gives each slot's h, `reach_max` an upper bound on 2h within
 /// each node (see `Tree::max_per_node`); the relation is symmetric, so the
@@ -136,30 +137,47 @@ pub fn mutual_ball<F: Frame>(
     slot: usize,
     smoothing: &[f64],
     reach_max: &[f64],
-    out: &mut Vec<u32>,
+    out: &mut Vec<(u32, f64)>,
+) {
+    within_either_reach(frame, slot, 2.0 * smoothing[slot], 1.0, smoothing, reach_max, out);
+}
+
+/// Every particle b (the particle itself included) closer to the one in
+/// `slot` than `own_reach` or `scale` × 2 h_b, with its squared distance, in
+/// slot order. `reach_max` bounds 2h within each node.
+pub fn within_either_reach<F: Frame>(
+    frame: &F,
+    slot: usize,
+    own_reach: f64,
+    scale: f64,
+    smoothing: &[f64],
+    reach_max: &[f64],
+    out: &mut Vec<(u32, f64)>,
 ) {
     out.clear();
     let tree = frame.tree();
     let x = frame.position(slot);
-    let own = 2.0 * smoothing[slot];
-    let mut stack = vec![0u32];
+    let mut stack = Vec::with_capacity(64);
+    stack.push(0u32);
     while let Some(id) = stack.pop() {
         let node = &tree.nodes[id as usize];
-        let reach = own.max(reach_max[id as usize]);
+        let reach = own_reach.max(scale * reach_max[id as usize]);
         if frame.box_distance2(x, id as usize) >= reach * reach {
             continue;
         }
         if node.is_leaf() {
             for j in node.start as usize..node.end as usize {
-                let r = own.max(2.0 * smoothing[j]);
-                if distance2(x, frame.position(j)) < r * r {
-                    out.push(j as u32);
+                let r = own_reach.max(scale * 2.0 * smoothing[j]);
+                let d2 = distance2(x, frame.position(j));
+                if d2 < r * r {
+                    out.push((j as u32, d2));
                 }
             }
         } else {
+            // Left first: a left child owns the lower slots, so leaves come in slot order.
             stack.push(node.right);
             stack.push(node.left);
         }
     }
-    out.sort_unstable();
+    debug_assert!(out.windows(2).all(|pair| pair[0].0 < pair[1].0));
 }

@@ -15,12 +15,17 @@ use super::{Motion, System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance_near, mutual_ball};
+use crate::neighbours::{distance2, kth_neighbour_distance_near, mutual_ball, within_either_reach};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
 use crate::timestep::rung_step;
 use crate::tree::{Drifted, Fitted, Frame};
+
+/// The radius, per previous smoothing length, within which a particle's new
+/// 2h is sought first: 1.1 × its previous 2h (a tenth more than it can grow
+/// in the usual sub-step).
+const SEARCH_RADIUS_PER_H: f64 = 2.2;
 
 /// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
 macro_rules! with_frame {
@@ -110,8 +115,8 @@ impl System {
             let start = Instant::now();
             self.marks.mark(&self.tree, gas);
             self.profile.tree_s += start.elapsed().as_secs_f64();
-            self.smoothing_phase(t, gas, fitted);
-            let neighbours = self.density_phase(t, gas, fitted, &body_positions);
+            let neighbours = self.neighbour_phase(t, gas, fitted);
+            let neighbours = self.density_phase(t, gas, fitted, &body_positions, neighbours);
             self.force_phase(t, gas, fitted, &body_positions, &neighbours);
             self.neighbours = neighbours;
         }
@@ -124,20 +129,44 @@ impl System {
         self.check_finite(t, gas, bodies)
     }
 
-    /// h of the active gas: half the distance to the n-th nearest neighbour.
-    fn smoothing_phase(&mut self, t: f64, gas: &[u32], fitted: bool) {
+    /// h of the active gas (half the distance to the n-th nearest neighbour)
+    /// and the neighbour lists of SPEC §4 (r_ab < 2 max(h_a, h_b)), from one
+    /// walk per particle in the usual case.
+    ///
+    /// The walk gathers everyone within the particle's search radius
+    /// (`SEARCH_RADIUS_PER_H` × its previous h, which its new 2h nearly always
+    /// stays within) or within that multiple of their own h: once every new h
+    /// is known, that set holds the whole list. A particle whose n-th
+    /// neighbour lies beyond its search radius is found by a widening search,
+    /// and then every list is gathered anew with the new h (two walks, as
+    /// without this shortcut). Either way the lists and h are the same bits.
+    fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> Vec<Vec<u32>> {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
         let previous = &self.gas_fields.h;
-        let h: Vec<f64> = with_frame!(self, t, fitted, frame => gas
+        let reach_max = &self.reach_max;
+        let found: Vec<(f64, Option<Vec<u32>>)> = with_frame!(self, t, fitted, frame => gas
             .par_iter()
-            .map_init(Vec::new, |scratch, &s| {
-                let guess = 2.2 * previous[s as usize];
-                0.5 * kth_neighbour_distance_near(frame, s as usize, k, guess, scratch)
+            .map_init(|| (Vec::new(), Vec::new()), |(near, distances), &s| {
+                let s = s as usize;
+                let radius = SEARCH_RADIUS_PER_H * previous[s];
+                let scale = 0.5 * SEARCH_RADIUS_PER_H;
+                within_either_reach(frame, s, radius, scale, previous, reach_max, near);
+                distances.clear();
+                let inside = near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
+                distances.extend(inside.map(|&(_, d2)| d2));
+                if radius > 0.0 && distances.len() >= k {
+                    let (_, kth, _) = distances.select_nth_unstable_by(k - 1, f64::total_cmp);
+                    (0.5 * kth.sqrt(), Some(near.iter().map(|&(b, _)| b).collect()))
+                } else {
+                    (0.5 * kth_neighbour_distance_near(frame, s, k, radius, distances), None)
+                }
             })
             .collect());
-        for (&s, h) in gas.iter().zip(h) {
-            self.gas_fields.h[s as usize] = h;
+        let mut complete = true;
+        for (&s, (h, candidates)) in gas.iter().zip(&found) {
+            complete &= candidates.is_some();
+            self.gas_fields.h[s as usize] = *h;
             for id in self.tree.ancestors(s as usize) {
                 if self.reach_max[id] >= 2.0 * h {
                     break;
@@ -145,29 +174,43 @@ impl System {
                 self.reach_max[id] = 2.0 * h;
             }
         }
+        let h = &self.gas_fields.h;
+        let reach_max = &self.reach_max;
+        let lists = with_frame!(self, t, fitted, frame => found
+            .into_par_iter()
+            .zip(gas)
+            .map_init(Vec::new, |near, ((_, candidates), &s)| {
+                let s = s as usize;
+                let x = frame.position(s);
+                match candidates {
+                    Some(mut list) if complete => {
+                        list.retain(|&b| {
+                            let reach = 2.0 * h[s].max(h[b as usize]);
+                            distance2(x, frame.position(b as usize)) < reach * reach
+                        });
+                        list
+                    }
+                    _ => {
+                        mutual_ball(frame, s, h, reach_max, near);
+                        near.iter().map(|&(b, _)| b).collect()
+                    }
+                }
+            })
+            .collect());
         self.profile.neighbours_s += start.elapsed().as_secs_f64();
+        lists
     }
 
-    /// Neighbour lists, density, ∇·v, |∇×v|, the thermal state and the
-    /// Balsara factor of the active gas; returns the lists.
+    /// Density, ∇·v, |∇×v|, the thermal state and the Balsara factor of the
+    /// active gas from its neighbour lists, which it hands back.
     fn density_phase(
         &mut self,
         t: f64,
         gas: &[u32],
         fitted: bool,
         body_positions: &[[f64; 3]],
+        neighbours: Vec<Vec<u32>>,
     ) -> Vec<Vec<u32>> {
-        let start = Instant::now();
-        let neighbours: Vec<Vec<u32>> = with_frame!(self, t, fitted, frame => gas
-            .par_iter()
-            .map(|&s| {
-                // Room for the usual count, so that the list is not regrown while filled.
-                let mut list = Vec::with_capacity(2 * self.physics.sph.n_neighbours);
-                mutual_ball(frame, s as usize, &self.gas_fields.h, &self.reach_max, &mut list);
-                list
-            })
-            .collect());
-        self.profile.neighbours_s += start.elapsed().as_secs_f64();
         let start = Instant::now();
         let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
         let physics = &self.physics;

@@ -76,9 +76,9 @@ impl Neighbourhood {
         let reach_max = tree.max_per_node(&reach);
         let lists: Vec<Vec<u32>> = (0..tree.len())
             .into_par_iter()
-            .map_init(Vec::new, |scratch, s| {
-                mutual_ball(&Fitted(&tree), s, &h, &reach_max, scratch);
-                scratch.clone()
+            .map_init(Vec::new, |found, s| {
+                mutual_ball(&Fitted(&tree), s, &h, &reach_max, found);
+                found.iter().map(|&(b, _)| b).collect()
             })
             .collect();
         let mut offset = Vec::with_capacity(lists.len() + 1);

@@ -3,7 +3,7 @@
 //! the result does not depend on which thread computes it.
 
 use super::SphParams;
-use crate::kernel::{sph_kernel, sph_kernel_dw_dr};
+use crate::kernel::SphKernel;
 
 /// What the sums read of every gas particle (slot order): where it is, how it
 /// moves, its mass and smoothing length.
@@ -34,18 +34,20 @@ fn separation<V: GasView>(view: &V, xa: [f64; 3], b: usize) -> ([f64; 3], f64) {
 /// ρ_a = Σ_b m_b W̄_ab (self included), ∇·v_a = −(1/ρ_a) Σ_b m_b v_ab·∇_a W̄_ab and
 /// |∇×v_a| with ∇×v_a = −(1/ρ_a) Σ_b m_b v_ab × ∇_a W̄_ab.
 pub fn density_at<V: GasView>(view: &V, a: usize, neighbours: &[u32]) -> [f64; 3] {
-    let (xa, va, ha) = (view.position(a), view.velocity(a), view.h(a));
+    let (xa, va, kernel_a) = (view.position(a), view.velocity(a), SphKernel::new(view.h(a)));
     let (mut rho, mut div, mut curl) = (0.0, 0.0, [0.0f64; 3]);
     for &b in neighbours {
         let b = b as usize;
         let (d, r2) = separation(view, xa, b);
         let r = r2.sqrt();
-        let (m, hb) = (view.mass(b), view.h(b));
-        rho += m * 0.5 * (sph_kernel(r, ha) + sph_kernel(r, hb));
+        let m = view.mass(b);
+        let (wa, slope_a) = kernel_a.value_and_slope(r);
+        let (wb, slope_b) = SphKernel::new(view.h(b)).value_and_slope(r);
+        rho += m * 0.5 * (wa + wb);
         if r == 0.0 {
             continue;
         }
-        let dw = 0.5 * (sph_kernel_dw_dr(r, ha) + sph_kernel_dw_dr(r, hb)) / r;
+        let dw = 0.5 * (slope_a + slope_b) / r;
         let grad = [dw * d[0], dw * d[1], dw * d[2]];
         let vb = view.velocity(b);
         let v = [va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]];
@@ -71,6 +73,7 @@ pub fn force_on<V: GasView>(
 ) -> ([f64; 3], f64, f64) {
     let PairState { rho, pressure: p, sound_speed: c, balsara } = state;
     let (xa, va, ha) = (view.position(a), view.velocity(a), view.h(a));
+    let kernel_a = SphKernel::new(ha);
     let pressure_a = p[a] / (rho[a] * rho[a]);
     let mut acc = [0.0f64; 3];
     let (mut du, mut mu_max) = (0.0, 0.0f64);
@@ -96,7 +99,8 @@ pub fn force_on<V: GasView>(
             0.0
         };
         let dw = if r > 0.0 {
-            0.5 * (sph_kernel_dw_dr(r, ha) + sph_kernel_dw_dr(r, hb)) / r
+            let slope_b = SphKernel::new(hb).value_and_slope(r).1;
+            0.5 * (kernel_a.value_and_slope(r).1 + slope_b) / r
         } else {
             0.0
         };
