@@ -103,10 +103,13 @@ SIGINT_SCRIPT = textwrap.dedent(
     from protodisk.ic.disk import disk
     from protodisk.ic.models import Disk, Planet, Star
     snap = disk(Star(), Disk(), [Planet()], n_particles=1500, seed=2)
+    base_step_years = float(sys.argv[3])
     config = SimulationConfig.model_validate(
-        {"numerics": {"base_step_years": 0.25},
-         "output": {"run_dir": sys.argv[1], "snapshot_every_years": 0.25}})
-    summary = Simulation(snap, config).run(t_end_years=float(sys.argv[2]), progress=False)
+        {"numerics": {"base_step_years": base_step_years},
+         "output": {"run_dir": sys.argv[1], "snapshot_every_years": base_step_years}})
+    simulation = Simulation(snap, config)
+    print("ready", flush=True)
+    summary = simulation.run(t_end_years=float(sys.argv[2]), progress=False)
     print("interrupted" if summary.interrupted else "finished", summary.base_steps, flush=True)
     """
 )
@@ -119,7 +122,9 @@ def test_ctrl_c_checkpoints_and_the_resumed_run_is_bit_for_bit(tmp_path):
     script.write_text(SIGINT_SCRIPT)
     run_dir = tmp_path / "b"
     child = subprocess.Popen(
-        [sys.executable, str(script), str(run_dir), "1.5"], stdout=subprocess.PIPE, text=True
+        [sys.executable, str(script), str(run_dir), "1.5", "0.25"],
+        stdout=subprocess.PIPE,
+        text=True,
     )
     # Interrupt once the first base step is done, in the middle of a later one.
     deadline = time.monotonic() + 120
@@ -130,10 +135,40 @@ def test_ctrl_c_checkpoints_and_the_resumed_run_is_bit_for_bit(tmp_path):
     child.send_signal(signal.SIGINT)
     out, _ = child.communicate(timeout=120)
     assert child.returncode == 0
-    word, steps = out.split()
+    ready, word, steps = out.split()
     assert word == "interrupted" and 1 <= int(steps) < 6
     Simulation.resume(run_dir).run(t_end_years=1.5, progress=False)
     assert_same_bits(checkpoint_arrays(tmp_path / "a"), checkpoint_arrays(run_dir))
+
+
+def test_ctrl_c_leaves_a_long_base_step_at_once(tmp_path):
+    # One base step of 40 yr takes about 13 s here: a Ctrl-C a second into it
+    # must not wait for its end, and the checkpoint then holds its start.
+    script = tmp_path / "run.py"
+    script.write_text(SIGINT_SCRIPT)
+    run_dir = tmp_path / "long"
+    child = subprocess.Popen(
+        [sys.executable, str(script), str(run_dir), "40", "40"], stdout=subprocess.PIPE, text=True
+    )
+    assert child.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    child.send_signal(signal.SIGINT)
+    out, _ = child.communicate(timeout=120)
+    assert child.returncode == 0
+    assert out.split() == ["interrupted", "0"]
+    resumed = Simulation.resume(run_dir)
+    assert resumed.time_years == 0.0 and resumed.base_steps == 0
+
+
+def test_the_engine_reports_how_far_a_base_step_has_got(tmp_path):
+    # A base step of 2 yr takes about half a second here: the engine is
+    # asked how far it has got every 50 ms, for the progress line.
+    sim = Simulation(tiny_disk(), config(tmp_path / "run", numerics={"base_step_years": 2.0}))
+    fractions = []
+    diagnostics = sim._engine.advance(None, fractions.append)
+    assert diagnostics is not None and sim.base_steps == 1
+    assert fractions and all(0.0 <= f < 1.0 for f in fractions)
+    assert fractions == sorted(fractions)
 
 
 def test_a_run_directory_holding_a_run_is_refused_unless_overwritten(tmp_path):

@@ -41,6 +41,11 @@ class RunProgress:
         self.console = Console(stderr=True)
         self.live: Live | None = None
         self.last: dict | None = None
+        self.base_step_years = simulation.config.numerics.base_step_years
+        #: Time after the latest base step, and the fraction of the next one
+        #: done as the engine last reported it (the engine is busy meanwhile).
+        self.step_end_years = self.start_years
+        self.within = 0.0
 
     def __enter__(self) -> RunProgress:
         if self.enabled:
@@ -54,6 +59,7 @@ class RunProgress:
         error: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
+        self.within = 0.0  # an interrupted base step is left: the run is where it began
         if self.live is not None:
             self.live.update(self._line())
             self.live.__exit__(kind, error, traceback)
@@ -63,11 +69,19 @@ class RunProgress:
     def update(self, diagnostics: dict) -> None:
         """Takes the diagnostics of the base step just done."""
         self.last = diagnostics
+        self.step_end_years = self.simulation.time_years
+        self.within = 0.0
+        if self.live is not None:
+            self.live.update(self._line())
+
+    def within_step(self, fraction: float) -> None:
+        """Takes the fraction of the base step under way done (0 to 1)."""
+        self.within = fraction
         if self.live is not None:
             self.live.update(self._line())
 
     def _line(self) -> Text:
-        now_years = self.simulation.time_years
+        now_years = self.step_end_years + self.within * self.base_step_years
         done = now_years - self.start_years
         remaining = max(0.0, self.t_end_years - now_years)
         wall = time.monotonic() - self.start

@@ -181,7 +181,9 @@ def _sigint_flag() -> Iterator[threading.Event]:
 
     def handler(signum: int, frame: object) -> None:
         if not stop.is_set():
-            log.warning("Ctrl-C: finishing the base step under way, then writing a checkpoint")
+            log.warning(
+                "Ctrl-C: leaving the base step under way and writing a checkpoint of its start"
+            )
         stop.set()
 
     previous = signal.signal(signal.SIGINT, handler)
@@ -493,8 +495,9 @@ class Simulation:
         """Advances whole base steps until the time reaches ``t_end_years``,
         writing snapshots every ``snapshot_every_years``, checkpoints every
         ``checkpoint_every_minutes`` of wall time and at the end. Ctrl-C
-        finishes the base step under way, writes a checkpoint and returns
-        with ``interrupted=True``. A particle going NaN or infinite raises
+        leaves the base step under way at once (its work is redone on
+        resuming, with the same bits), writes a checkpoint of its start and
+        returns with ``interrupted=True``. A particle going NaN or infinite raises
         NumericalError and keeps the last good checkpoint.
         """
         if not (isinstance(t_end_years, (int, float)) and math.isfinite(t_end_years)):
@@ -515,7 +518,9 @@ class Simulation:
         with _sigint_flag() as stop, RunProgress(progress, self, t_end_years, total_steps) as bar:
             for _ in range(total_steps):
                 try:
-                    diagnostics = self._engine.advance()
+                    diagnostics = self._engine.advance(
+                        stop, bar.within_step if bar.enabled else None
+                    )
                 except _engine.NumericalError as error:
                     self._log_event(f"stopped: {error}")
                     raise NumericalError(
@@ -523,6 +528,10 @@ class Simulation:
                         f"t = {self.time_years:.6g} yr; its last good checkpoint is kept in "
                         f"{self.run_dir / 'checkpoints'}"
                     ) from None
+                if diagnostics is None:
+                    # Ctrl-C during the base step: the engine is back at its start.
+                    interrupted = True
+                    break
                 self._append_diagnostics(diagnostics)
                 written += self._write_due_snapshot()
                 bar.update(diagnostics)

@@ -152,6 +152,27 @@ fn a_restored_state_continues_with_the_same_bits() {
 }
 
 #[test]
+fn an_abandoned_base_step_leaves_the_state_as_it_was() {
+    let mut straight = small_disk(2000);
+    straight.advance().unwrap();
+    let mut interrupted = small_disk(2000);
+    interrupted.advance().unwrap();
+    let mut asked = 0;
+    let mut done = Vec::new();
+    let stopped = interrupted.advance_unless(|fraction| {
+        done.push(fraction);
+        asked += 1;
+        asked > 5
+    });
+    assert!(done[0] == 0.0 && done.windows(2).all(|pair| pair[0] < pair[1] && pair[1] < 1.0));
+    assert!(stopped.unwrap().is_none(), "the base step should stop at its sixth sub-step");
+    same_bits(&straight, &interrupted);
+    straight.advance().unwrap();
+    interrupted.advance().unwrap();
+    same_bits(&straight, &interrupted);
+}
+
+#[test]
 fn rungs_obey_the_criteria_and_change_only_when_synchronised() {
     let mut s = small_disk(2000);
     s.record_rungs();

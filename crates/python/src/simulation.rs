@@ -7,9 +7,72 @@ use engine::sph::SphParams;
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
 
 use crate::error::{to_py_err, InvalidArgumentError};
 use crate::{as_points, as_values, equation_of_state, with_threads};
+
+/// What a long engine call and the thread waiting for it share: whether to
+/// stop, and how far the work has got (the bits of an f64 fraction).
+#[derive(Default)]
+struct Watch {
+    stopping: AtomicBool,
+    done: AtomicU64,
+}
+
+impl Watch {
+    /// Records the fraction done; says whether to stop.
+    fn report(&self, fraction: f64) -> bool {
+        self.done.store(fraction.to_bits(), Ordering::Relaxed);
+        self.stopping.load(Ordering::Relaxed)
+    }
+}
+
+/// Runs `work` on another thread while this one, with the GIL released
+/// between looks, calls `poll` with the fraction done every 50 ms (it may
+/// run Python code, such as signal handlers, and says whether to stop); once
+/// it says yes, or fails, `work` is told to stop. Its error, if any, comes
+/// back after `work` has ended.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    mut poll: impl FnMut(Python<'_>, f64) -> PyResult<bool>,
+    work: impl FnOnce(&Watch) -> T + Send,
+) -> PyResult<T> {
+    let (watch, finished) = (Watch::default(), AtomicBool::new(false));
+    let waiting = std::thread::current();
+    let mut failure = None;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            let result = work(&watch);
+            finished.store(true, Ordering::Release);
+            waiting.unpark();
+            result
+        });
+        while !finished.load(Ordering::Acquire) {
+            py.detach(|| std::thread::park_timeout(POLL));
+            if finished.load(Ordering::Acquire) || watch.stopping.load(Ordering::Relaxed) {
+                continue;
+            }
+            match poll(py, f64::from_bits(watch.done.load(Ordering::Relaxed))) {
+                Ok(false) => {}
+                Ok(true) => watch.stopping.store(true, Ordering::Relaxed),
+                Err(error) => {
+                    failure = Some(error);
+                    watch.stopping.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+        worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    });
+    match failure {
+        Some(error) => Err(error),
+        None => Ok(result),
+    }
+}
+
+/// How often a long engine call lets Python run its signal handlers.
+const POLL: Duration = Duration::from_millis(50);
 
 fn item<'py>(dict: &Bound<'py, PyDict>, family: &str, key: &str) -> PyResult<Bound<'py, PyAny>> {
     dict.get_item(key)?
@@ -219,12 +282,35 @@ impl Engine {
         Ok(Engine { system, threads })
     }
 
-    /// Advances one base step; returns its diagnostics.
-    fn advance<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let system = &mut self.system;
-        let diagnostics =
-            py.detach(|| with_threads(self.threads, || system.advance()))?.map_err(to_py_err)?;
-        diagnostics_dict(py, &diagnostics)
+    /// Advances one base step; returns its diagnostics, or None when `stop`
+    /// (anything with an `is_set()`, such as a threading.Event) was set
+    /// during it: the base step is then abandoned and the state is as it was
+    /// before it. Meanwhile, every 50 ms, Python's signal handlers run (so a
+    /// Ctrl-C handler that sets `stop` is heard within a sub-step) and
+    /// `progress`, if given, is called with the fraction of the base step done.
+    #[pyo3(signature = (stop=None, progress=None))]
+    fn advance<'py>(
+        &mut self,
+        py: Python<'py>,
+        stop: Option<Bound<'py, PyAny>>,
+        progress: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let (system, threads) = (&mut self.system, self.threads);
+        let poll = |py: Python<'_>, fraction: f64| -> PyResult<bool> {
+            py.check_signals()?;
+            if let Some(report) = &progress {
+                report.call1((fraction,))?;
+            }
+            match &stop {
+                Some(event) => event.call_method0("is_set")?.is_truthy(),
+                None => Ok(false),
+            }
+        };
+        let diagnostics = interruptible(py, poll, |watch| {
+            with_threads(threads, || system.advance_unless(|fraction| watch.report(fraction)))
+        })??
+        .map_err(to_py_err)?;
+        diagnostics.map(|d| diagnostics_dict(py, &d)).transpose()
     }
 
     /// Every array of the state: {"gas": {...}, "bodies": {...}}, gas in storage order.

@@ -168,6 +168,17 @@ pub struct Diagnostics {
     pub wall_s: f64,
 }
 
+/// What a base step changes of the state that outlasts it: the tree and
+/// everything else built from the particles is built anew at the start of
+/// every base step, before it is read.
+struct BeforeStep {
+    gas: Motion,
+    gas_fields: GasFields,
+    bodies: Motion,
+    profile: Profile,
+    rung_log_len: Option<usize>,
+}
+
 /// The whole state of a simulation between base steps, and the machinery that advances it.
 pub struct System {
     pub physics: Physics,
@@ -378,6 +389,45 @@ impl System {
 
     /// Advances one base step; returns the diagnostics at its end.
     pub fn advance(&mut self) -> Result<Diagnostics> {
+        Ok(self.advance_unless(|_| false)?.expect("a base step that is never stopped ends"))
+    }
+
+    /// As `advance`, but `stop` is asked before every sub-step, given the
+    /// fraction of the base step done: once it says true the base step is
+    /// abandoned and the system put back as it was before it (None is
+    /// returned), so that a long base step can be interrupted at once and the
+    /// run continued later with the same bits.
+    pub fn advance_unless(
+        &mut self,
+        mut stop: impl FnMut(f64) -> bool,
+    ) -> Result<Option<Diagnostics>> {
+        let before_step = BeforeStep {
+            gas: self.gas.clone(),
+            gas_fields: self.gas_fields.clone(),
+            bodies: self.bodies.clone(),
+            profile: self.profile.clone(),
+            rung_log_len: self.rung_log.as_ref().map(Vec::len),
+        };
+        let diagnostics = self.base_step(&mut stop)?;
+        if diagnostics.is_none() {
+            self.put_back(before_step);
+        }
+        Ok(diagnostics)
+    }
+
+    /// Returns the system to its state before an abandoned base step.
+    fn put_back(&mut self, before: BeforeStep) {
+        self.gas = before.gas;
+        self.gas_fields = before.gas_fields;
+        self.bodies = before.bodies;
+        self.profile = before.profile;
+        if let (Some(log), Some(len)) = (&mut self.rung_log, before.rung_log_len) {
+            log.truncate(len);
+        }
+    }
+
+    /// The base step of `advance_unless`: None when `stop` ended it early.
+    fn base_step(&mut self, stop: &mut impl FnMut(f64) -> bool) -> Result<Option<Diagnostics>> {
         let wall = Instant::now();
         let before = self.profile.clone();
         let ticks = self.ticks();
@@ -395,6 +445,9 @@ impl System {
         self.index_rungs();
         let mut tick = 0u64;
         loop {
+            if stop(tick as f64 / ticks as f64) {
+                return Ok(None);
+            }
             let deepest = self.deepest_rung();
             let step = ticks >> deepest;
             tick = (tick / step + 1) * step;
@@ -435,7 +488,7 @@ impl System {
         let mut diagnostics = self.diagnostics();
         diagnostics.profile = self.profile.since(&before);
         diagnostics.wall_s = wall.elapsed().as_secs_f64();
-        Ok(diagnostics)
+        Ok(Some(diagnostics))
     }
 
     fn deepest_rung(&self) -> u8 {
