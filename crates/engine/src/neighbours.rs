@@ -181,3 +181,35 @@ pub fn within_either_reach<F: Frame>(
     }
     debug_assert!(out.windows(2).all(|pair| pair[0].0 < pair[1].0));
 }
+
+/// The particles of every leaf that may hold one closer to some particle of
+/// leaf `leaf` than `own_reach` or than its own `scale` × 2h (`reach_max`
+/// bounds 2h within each node), in slot order: a superset, for a group of
+/// particles of one leaf, of what `within_either_reach` finds for each.
+pub fn near_leaf<F: Frame>(
+    frame: &F,
+    leaf: usize,
+    own_reach: f64,
+    scale: f64,
+    reach_max: &[f64],
+    out: &mut Vec<u32>,
+) {
+    out.clear();
+    let tree = frame.tree();
+    let mut stack = Vec::with_capacity(64);
+    stack.push(0u32);
+    while let Some(id) = stack.pop() {
+        let node = &tree.nodes[id as usize];
+        let reach = own_reach.max(scale * reach_max[id as usize]);
+        if frame.box_box_distance2(leaf, id as usize) >= reach * reach {
+            continue;
+        }
+        if node.is_leaf() {
+            out.extend(node.start..node.end);
+        } else {
+            // Left first, so that slots come in order (as in `within_either_reach`).
+            stack.push(node.right);
+            stack.push(node.left);
+        }
+    }
+}

@@ -4,7 +4,10 @@ mod common;
 
 use common::SplitMix;
 use engine::eos::Eos;
+use engine::neighbours::{near_leaf, within_either_reach};
+use engine::particles::PointMasses;
 use engine::sph::{hydro, Gas, SphParams};
+use engine::tree::{Fitted, Tree, DEFAULT_BUCKET_SIZE};
 
 struct Cloud {
     pos: Vec<[f64; 3]>,
@@ -50,6 +53,43 @@ fn exactly_n_neighbours_lie_within_2h() {
                 })
                 .count();
             assert_eq!(inside, n, "particle {i}");
+        }
+    }
+}
+
+#[test]
+fn searches_find_everyone_within_either_reach() {
+    // Smoothing lengths spread over a factor of 30, so that many particles
+    // are reached by others' 2h rather than by their own search radius.
+    let c = cloud(2000, 7);
+    let mut rng = SplitMix(8);
+    let h: Vec<f64> = (0..c.pos.len()).map(|_| 0.02 * 30f64.powf(rng.uniform())).collect();
+    let unit = vec![1.0; c.pos.len()];
+    let tree = Tree::build(PointMasses::new(&c.pos, &c.mass, &unit).unwrap(), DEFAULT_BUCKET_SIZE);
+    let h: Vec<f64> = tree.order.iter().map(|&i| h[i as usize]).collect();
+    let reach_max = tree.max_per_node(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
+    let (frame, scale) = (Fitted(&tree), 1.1);
+    let (mut pool, mut found) = (Vec::new(), Vec::new());
+    for &leaf in &tree.leaves {
+        let node = &tree.nodes[leaf as usize];
+        let slots = node.start as usize..node.end as usize;
+        let own = |s: usize| 2.2 * h[s];
+        let leaf_reach = slots.clone().map(own).fold(0.0, f64::max);
+        near_leaf(&frame, leaf as usize, leaf_reach, scale, &reach_max, &mut pool);
+        for s in slots {
+            let x = tree.position[s];
+            let expected: Vec<u32> = (0..tree.len())
+                .filter(|&b| {
+                    let r = own(s).max(scale * 2.0 * h[b]);
+                    let y = tree.position[b];
+                    (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2) < r * r
+                })
+                .map(|b| b as u32)
+                .collect();
+            within_either_reach(&frame, s, own(s), scale, &h, &reach_max, &mut found);
+            let by_particle: Vec<u32> = found.iter().map(|&(b, _)| b).collect();
+            assert_eq!(by_particle, expected, "slot {s}");
+            assert!(expected.iter().all(|b| pool.binary_search(b).is_ok()), "slot {s}");
         }
     }
 }

@@ -15,7 +15,7 @@ use super::{Motion, System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{distance2, kth_neighbour_distance_near, mutual_ball, within_either_reach};
+use crate::neighbours::{distance2, kth_neighbour_distance_near, mutual_ball, near_leaf};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -26,6 +26,73 @@ use crate::tree::{Drifted, Fitted, Frame};
 /// 2h is sought first: 1.1 × its previous 2h (a tenth more than it can grow
 /// in the usual sub-step).
 const SEARCH_RADIUS_PER_H: f64 = 2.2;
+
+/// The particles near one leaf (`near_leaf`), where the frame puts them, and
+/// the pick of those within reach of one particle of the leaf.
+#[derive(Default)]
+struct LeafSearch {
+    slots: Vec<u32>,
+    positions: Vec<[f64; 3]>,
+    /// `scale` × 2h of each.
+    reach: Vec<f64>,
+    near: Vec<(u32, f64)>,
+    distances: Vec<f64>,
+}
+
+impl LeafSearch {
+    /// Gathers the particles that may lie within `own_reach`, or their own
+    /// `scale` × 2h, of some particle of `leaf`.
+    fn gather<F: Frame>(
+        &mut self,
+        frame: &F,
+        leaf: usize,
+        own_reach: f64,
+        scale: f64,
+        smoothing: &[f64],
+        reach_max: &[f64],
+    ) {
+        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.slots);
+        self.positions.clear();
+        self.positions.extend(self.slots.iter().map(|&b| frame.position(b as usize)));
+        self.reach.clear();
+        self.reach.extend(self.slots.iter().map(|&b| scale * 2.0 * smoothing[b as usize]));
+    }
+
+    /// Those gathered closer to `x` than `radius` or their own reach, with
+    /// their squared distances, in slot order, into `near`: what
+    /// `within_either_reach` finds for a particle of the leaf at `x`.
+    fn collect_near(&mut self, x: [f64; 3], radius: f64) {
+        self.near.clear();
+        for ((&b, &position), &reach) in self.slots.iter().zip(&self.positions).zip(&self.reach) {
+            let (r, d2) = (radius.max(reach), distance2(x, position));
+            if d2 < r * r {
+                self.near.push((b, d2));
+            }
+        }
+    }
+
+    /// h of slot `s` of the leaf (half the distance to its k-th nearest
+    /// neighbour) and, when that neighbour lies within `radius`, the
+    /// candidates for its neighbour list; beyond, h from a widening search.
+    fn smoothing_and_candidates<F: Frame>(
+        &mut self,
+        frame: &F,
+        s: usize,
+        radius: f64,
+        k: usize,
+    ) -> (f64, Option<Vec<u32>>) {
+        self.collect_near(frame.position(s), radius);
+        self.distances.clear();
+        let inside = self.near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
+        self.distances.extend(inside.map(|&(_, d2)| d2));
+        if radius > 0.0 && self.distances.len() >= k {
+            let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
+            (0.5 * kth.sqrt(), Some(self.near.iter().map(|&(b, _)| b).collect()))
+        } else {
+            (0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances), None)
+        }
+    }
+}
 
 /// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
 macro_rules! with_frame {
@@ -145,23 +212,28 @@ impl System {
         let k = self.physics.sph.n_neighbours;
         let previous = &self.gas_fields.h;
         let reach_max = &self.reach_max;
-        let found: Vec<(f64, Option<Vec<u32>>)> = with_frame!(self, t, fitted, frame => gas
+        let (tree, scale) = (&self.tree, 0.5 * SEARCH_RADIUS_PER_H);
+        // The active gas of each leaf is searched together: one walk finds
+        // what may lie within reach of any of them, then each picks its own.
+        let groups: Vec<&[u32]> = gas
+            .chunk_by(|&a, &b| tree.leaf_of_slot[a as usize] == tree.leaf_of_slot[b as usize])
+            .collect();
+        let found: Vec<(f64, Option<Vec<u32>>)> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
-            .map_init(|| (Vec::new(), Vec::new()), |(near, distances), &s| {
-                let s = s as usize;
-                let radius = SEARCH_RADIUS_PER_H * previous[s];
-                let scale = 0.5 * SEARCH_RADIUS_PER_H;
-                within_either_reach(frame, s, radius, scale, previous, reach_max, near);
-                distances.clear();
-                let inside = near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
-                distances.extend(inside.map(|&(_, d2)| d2));
-                if radius > 0.0 && distances.len() >= k {
-                    let (_, kth, _) = distances.select_nth_unstable_by(k - 1, f64::total_cmp);
-                    (0.5 * kth.sqrt(), Some(near.iter().map(|&(b, _)| b).collect()))
-                } else {
-                    (0.5 * kth_neighbour_distance_near(frame, s, k, radius, distances), None)
-                }
+            .map_init(LeafSearch::default, |search, group| {
+                let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
+                let group_reach =
+                    group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
+                search.gather(frame, leaf, group_reach, scale, previous, reach_max);
+                group
+                    .iter()
+                    .map(|&s| {
+                        let radius = SEARCH_RADIUS_PER_H * previous[s as usize];
+                        search.smoothing_and_candidates(frame, s as usize, radius, k)
+                    })
+                    .collect::<Vec<_>>()
             })
+            .flatten()
             .collect());
         let mut complete = true;
         for (&s, (h, candidates)) in gas.iter().zip(&found) {

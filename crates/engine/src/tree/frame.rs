@@ -59,16 +59,36 @@ pub trait Frame: Sync {
     /// Squared distance from `x` to a box that holds all of the node's particles (0 inside).
     #[inline]
     fn box_distance2(&self, x: [f64; 3], id: usize) -> f64 {
-        let node: &Node = &self.tree().nodes[id];
-        let (shift, growth) = (self.shift(id), self.growth(id));
+        let (lo, hi) = self.bounds(id);
         let mut sum = 0.0;
         for a in 0..3 {
-            let lo = node.lo[a] + shift[a] - growth;
-            let hi = node.hi[a] + shift[a] + growth;
-            let d = (lo - x[a]).max(x[a] - hi).max(0.0);
+            let d = (lo[a] - x[a]).max(x[a] - hi[a]).max(0.0);
             sum += d * d;
         }
         sum
+    }
+
+    /// Squared distance between boxes that hold all the particles of nodes
+    /// `a` and `b` (0 where they overlap): no two of their particles are closer.
+    #[inline]
+    fn box_box_distance2(&self, a: usize, b: usize) -> f64 {
+        let ((lo_a, hi_a), (lo_b, hi_b)) = (self.bounds(a), self.bounds(b));
+        let mut sum = 0.0;
+        for axis in 0..3 {
+            let d = (lo_a[axis] - hi_b[axis]).max(lo_b[axis] - hi_a[axis]).max(0.0);
+            sum += d * d;
+        }
+        sum
+    }
+
+    /// Corners of a box that holds all of the node's particles (AU).
+    #[inline]
+    fn bounds(&self, id: usize) -> ([f64; 3], [f64; 3]) {
+        let node: &Node = &self.tree().nodes[id];
+        let (shift, growth) = (self.shift(id), self.growth(id));
+        let lo = std::array::from_fn(|a| node.lo[a] + shift[a] - growth);
+        let hi = std::array::from_fn(|a| node.hi[a] + shift[a] + growth);
+        (lo, hi)
     }
 }
 
