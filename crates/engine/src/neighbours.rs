@@ -3,7 +3,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::tree::Frame;
+use crate::tree::{Frame, Node, Tree};
 
 #[inline]
 pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -155,31 +155,48 @@ pub fn within_either_reach<F: Frame>(
     out: &mut Vec<(u32, f64)>,
 ) {
     out.clear();
-    let tree = frame.tree();
     let x = frame.position(slot);
+    let distance2_to = |id: usize| frame.box_distance2(x, id);
+    for_leaves_within_reach(frame.tree(), distance2_to, own_reach, scale, reach_max, |node| {
+        for j in node.start as usize..node.end as usize {
+            let r = own_reach.max(scale * 2.0 * smoothing[j]);
+            let d2 = distance2(x, frame.position(j));
+            if d2 < r * r {
+                out.push((j as u32, d2));
+            }
+        }
+    });
+    debug_assert!(out.windows(2).all(|pair| pair[0].0 < pair[1].0));
+}
+
+/// Calls `visit` on every leaf, in slot order, that the pruning of the
+/// walk keeps: a node is skipped when its squared distance (as
+/// `distance2_to` gives it) is at least the square of `own_reach` and of
+/// `scale` × its bound on 2h.
+fn for_leaves_within_reach(
+    tree: &Tree,
+    distance2_to: impl Fn(usize) -> f64,
+    own_reach: f64,
+    scale: f64,
+    reach_max: &[f64],
+    mut visit: impl FnMut(&Node),
+) {
     let mut stack = Vec::with_capacity(64);
     stack.push(0u32);
     while let Some(id) = stack.pop() {
         let node = &tree.nodes[id as usize];
         let reach = own_reach.max(scale * reach_max[id as usize]);
-        if frame.box_distance2(x, id as usize) >= reach * reach {
+        if distance2_to(id as usize) >= reach * reach {
             continue;
         }
         if node.is_leaf() {
-            for j in node.start as usize..node.end as usize {
-                let r = own_reach.max(scale * 2.0 * smoothing[j]);
-                let d2 = distance2(x, frame.position(j));
-                if d2 < r * r {
-                    out.push((j as u32, d2));
-                }
-            }
+            visit(node);
         } else {
             // Left first: a left child owns the lower slots, so leaves come in slot order.
             stack.push(node.right);
             stack.push(node.left);
         }
     }
-    debug_assert!(out.windows(2).all(|pair| pair[0].0 < pair[1].0));
 }
 
 /// The particles of every leaf that may hold one closer to some particle of
@@ -195,21 +212,8 @@ pub fn near_leaf<F: Frame>(
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    let tree = frame.tree();
-    let mut stack = Vec::with_capacity(64);
-    stack.push(0u32);
-    while let Some(id) = stack.pop() {
-        let node = &tree.nodes[id as usize];
-        let reach = own_reach.max(scale * reach_max[id as usize]);
-        if frame.box_box_distance2(leaf, id as usize) >= reach * reach {
-            continue;
-        }
-        if node.is_leaf() {
-            out.extend(node.start..node.end);
-        } else {
-            // Left first, so that slots come in order (as in `within_either_reach`).
-            stack.push(node.right);
-            stack.push(node.left);
-        }
-    }
+    let distance2_to = |id: usize| frame.box_box_distance2(leaf, id);
+    for_leaves_within_reach(frame.tree(), distance2_to, own_reach, scale, reach_max, |node| {
+        out.extend(node.start..node.end);
+    });
 }
