@@ -98,7 +98,7 @@ class Numerics(_Section):
     )
     max_rung: int = Field(20, ge=0, le=30, description="deepest rung: steps Δ_0/2^max_rung")
     rebuild_fraction: float = Field(
-        0.1, ge=0, le=1, description="rebuild the tree when this fraction of the gas is active"
+        0.25, ge=0, le=1, description="rebuild the tree when this fraction of the gas is active"
     )
 
 

@@ -90,7 +90,7 @@ impl Default for Numerics {
             eta_courant: 0.4,
             base_step: 16.0,
             max_rung: 20,
-            rebuild_fraction: 0.1,
+            rebuild_fraction: 0.25,
         }
     }
 }
