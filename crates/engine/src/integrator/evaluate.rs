@@ -198,15 +198,17 @@ impl System {
 
     /// h of the active gas (half the distance to the n-th nearest neighbour)
     /// and the neighbour lists of SPEC §4 (r_ab < 2 max(h_a, h_b)), from one
-    /// walk per particle in the usual case.
+    /// tree walk per leaf holding active gas in the usual case.
     ///
-    /// The walk gathers everyone within the particle's search radius
+    /// Each particle needs everyone within its search radius
     /// (`SEARCH_RADIUS_PER_H` × its previous h, which its new 2h nearly always
     /// stays within) or within that multiple of their own h: once every new h
-    /// is known, that set holds the whole list. A particle whose n-th
-    /// neighbour lies beyond its search radius is found by a widening search,
-    /// and then every list is gathered anew with the new h (two walks, as
-    /// without this shortcut). Either way the lists and h are the same bits.
+    /// is known, that set holds the whole list. The walk of a leaf gathers
+    /// what may be so for any of its particles, and each picks its own. A
+    /// particle whose n-th neighbour lies beyond its search radius is found
+    /// by a widening search, and then every list is gathered anew with the
+    /// new h (two walks per particle, as without this shortcut). Either way
+    /// the lists and h are the same bits.
     fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> Vec<Vec<u32>> {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
