@@ -340,8 +340,12 @@ impl ChunkBands {
 /// The sorted particles' memory, kept from one image to the next: a view
 /// drawn again and again (the viewer, a movie) then reuses it rather than
 /// taking fresh pages from the system, which costs about a tenth of a
-/// 500² image of 1e6 particles.
+/// 500² image of 1e6 particles. At most `SPARE_BYTES` are kept, so that one
+/// image of a huge snapshot does not hold its memory afterwards.
 static SPARE_SPLATS: Mutex<Vec<Vec<Splat>>> = Mutex::new(Vec::new());
+
+/// Most memory kept in `SPARE_SPLATS`: the sorted particles of a few million.
+const SPARE_BYTES: usize = 128 << 20;
 
 /// An empty vector, with the capacity of one kept from an earlier image if any.
 fn spare_splats() -> Vec<Splat> {
@@ -430,8 +434,12 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
             *pixel = f64::from(sum);
         }
     });
+    let kept: usize = parts.iter().map(|part| part.splats.capacity()).sum();
     if let Ok(mut spare) = SPARE_SPLATS.lock() {
-        *spare = parts.into_iter().map(|part| part.splats).collect();
+        spare.clear();
+        if kept * std::mem::size_of::<Splat>() <= SPARE_BYTES {
+            spare.extend(parts.into_iter().map(|part| part.splats));
+        }
     }
     image
 }
