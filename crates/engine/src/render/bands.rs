@@ -25,6 +25,9 @@ pub(super) struct Band<'a> {
     pub width: usize,
     pub first_row: i64,
     pub last_row: i64,
+    /// A power of two every weight is multiplied by before it is summed in
+    /// single precision, so that any range of weights fits its exponents.
+    pub weight_scale: f64,
 }
 
 impl Band<'_> {
@@ -66,6 +69,7 @@ macro_rules! pixel_loops {
         #[inline]
         fn add_particle(band: &mut Band, table: &ProjectedKernel, particle: Splat, scratch: &mut Vec<f32>) {
             let [u, v, h, weight] = particle;
+            let weight = weight * band.weight_scale;
             let reach = 2.0 * h;
             let ((i0, i1), (j0, j1)) = (centres_within(u, reach), centres_within(v, reach));
             let by_integral = h >= NORMALISED_BY_INTEGRAL_FROM_H;
@@ -133,7 +137,7 @@ macro_rules! pixel_loops {
         fn add_to_own_pixel(band: &mut Band, particle: Splat) {
             let [u, v, _, weight] = particle;
             let (row, first_column) = (v.floor() as i64, u.floor() as i64);
-            add_row(band, row, first_column, &[1.0], weight as f32);
+            add_row(band, row, first_column, &[1.0], (weight * band.weight_scale) as f32);
         }
 
         /// Adds `scale` × `values` to the pixels of `row` from `first_column`
@@ -206,7 +210,7 @@ mod tests {
             for (index, rows) in image.chunks_mut(BAND * width).enumerate() {
                 let first_row = (index * BAND) as i64;
                 let last_row = first_row + (rows.len() / width) as i64;
-                let mut band = Band { rows, width, first_row, last_row };
+                let mut band = Band { rows, width, first_row, last_row, weight_scale: 1.0 };
                 if vector {
                     // SAFETY: AVX2 was detected above.
                     unsafe { avx2::add_particles(&mut band, table, &parts) };

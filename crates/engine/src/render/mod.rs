@@ -12,7 +12,8 @@
 //! summed in bands of rows (`bands`), each band by one thread in particle
 //! order: the same bits for any thread count. The sums are in single
 //! precision (a relative rounding of 6e-8 per particle added to a pixel,
-//! far below what a picture shows) and the image is returned in double.
+//! far below what a picture shows), of weights scaled by a power of two so
+//! that any range of them fits, and the image is returned in double.
 
 mod bands;
 mod rows;
@@ -328,6 +329,8 @@ const BAND: usize = 64;
 pub(super) struct ChunkBands {
     splats: Vec<Splat>,
     starts: Vec<usize>,
+    /// The largest |weight| among them (0 without any).
+    largest_weight: f64,
 }
 
 impl ChunkBands {
@@ -393,13 +396,15 @@ fn sort_into_bands(
             let mut next = starts.clone();
             let mut splats = spare_splats();
             splats.resize(starts[bands], [0.0; 4]);
+            let largest_weight =
+                placed.iter().map(|(splat, ..)| splat[3].abs()).fold(0.0, f64::max);
             for &(splat, first, last) in placed.iter() {
                 for slot in &mut next[first as usize..=last as usize] {
                     splats[*slot] = splat;
                     *slot += 1;
                 }
             }
-            Ok(ChunkBands { splats, starts })
+            Ok(ChunkBands { splats, starts, largest_weight })
         })
         .collect();
     parts.into_iter().collect()
@@ -419,19 +424,31 @@ fn rows_touched(v: f64, reach: f64, height: usize) -> Option<(usize, usize)> {
     (first <= last).then_some((first as usize, last as usize))
 }
 
+/// A power of two within a factor of 2 of 1/x (1 for x = 0 or not finite):
+/// multiplying by it changes no bits but the exponent.
+fn power_of_two_near_inverse(x: f64) -> f64 {
+    if x > 0.0 && x.is_finite() {
+        2f64.powi(-(x.log2().floor() as i32).clamp(-1000, 1000))
+    } else {
+        1.0
+    }
+}
+
 /// The image of the particles sorted into bands, each band summed by one
 /// thread in particle order: the same bits for any number of threads.
 fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f64> {
     let table = ProjectedKernel::get();
+    let largest_weight = parts.iter().map(|part| part.largest_weight).fold(0.0, f64::max);
+    let weight_scale = power_of_two_near_inverse(largest_weight);
     let mut image = vec![0.0; width * height];
     image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, pixels)| {
         let first_row = (band * BAND) as i64;
         let last_row = first_row + (pixels.len() / width) as i64;
         let mut rows = vec![0.0; pixels.len()];
-        let mut band = Band { rows: &mut rows, width, first_row, last_row };
+        let mut band = Band { rows: &mut rows, width, first_row, last_row, weight_scale };
         band.add_particles(table, &parts);
         for (pixel, sum) in pixels.iter_mut().zip(rows) {
-            *pixel = f64::from(sum);
+            *pixel = f64::from(sum) / weight_scale;
         }
     });
     let kept: usize = parts.iter().map(|part| part.splats.capacity()).sum();
@@ -491,6 +508,25 @@ fn deposit_pointlike(image: &mut [f64], width: usize, height: usize, [u, v, weig
 mod tests {
     use super::*;
     use crate::kernel::sph_kernel;
+
+    #[test]
+    fn weights_of_any_size_are_summed_alike() {
+        // Single-precision bands would overflow at 1e39 and lose 1e-40 without the weight scale;
+        // the images agree to single precision.
+        let (u, v, h) = ([10.3, 11.0, 30.7], [12.2, 20.5, 8.9], [0.4, 2.0, 6.0]);
+        let image = |scale: f64| {
+            let weight = [1.0 * scale, 2.5 * scale, 0.7 * scale];
+            let particles = Projected { u: &u, v: &v, h: &h, weight: &weight };
+            splatter(&particles, 40, 30).unwrap()
+        };
+        let unit = image(1.0);
+        for scale in [1e39, 1e-40, 1e300] {
+            let scaled = image(scale);
+            for (a, b) in unit.iter().zip(&scaled) {
+                assert!((a * scale - b).abs() <= 1e-6 * b.abs(), "scale {scale}: {a} vs {b}");
+            }
+        }
+    }
 
     #[test]
     fn table_matches_the_line_of_sight_integral() {
