@@ -183,7 +183,7 @@ impl System {
             self.marks.mark(&self.tree, gas);
             self.profile.tree_s += start.elapsed().as_secs_f64();
             let neighbours = self.neighbour_phase(t, gas, fitted);
-            let neighbours = self.density_phase(t, gas, fitted, &body_positions, neighbours);
+            self.density_phase(t, gas, fitted, &body_positions, &neighbours);
             self.force_phase(t, gas, fitted, &body_positions, &neighbours);
             self.neighbours = neighbours;
         }
@@ -276,15 +276,15 @@ impl System {
     }
 
     /// Density, ∇·v, |∇×v|, the thermal state and the Balsara factor of the
-    /// active gas from its neighbour lists, which it hands back.
+    /// active gas from its neighbour lists.
     fn density_phase(
         &mut self,
         t: f64,
         gas: &[u32],
         fitted: bool,
         body_positions: &[[f64; 3]],
-        neighbours: Vec<Vec<u32>>,
-    ) -> Vec<Vec<u32>> {
+        neighbours: &[Vec<u32>],
+    ) {
         let start = Instant::now();
         let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
         let physics = &self.physics;
@@ -292,7 +292,7 @@ impl System {
         let rows: Vec<DensityRow> = with_frame!(self, t, fitted, frame => {
             let view = self.predicted(frame, t);
             gas.par_iter()
-                .zip(&neighbours)
+                .zip(neighbours)
                 .map(|(&s, list)| {
                     let s = s as usize;
                     let [rho, div_v, curl_v] = density_at(&view, s, list);
@@ -332,7 +332,6 @@ impl System {
             f.balsara[s] = row.balsara;
         }
         self.profile.hydro_s += start.elapsed().as_secs_f64();
-        neighbours
     }
 
     /// Pull of the bodies (at `body_positions`) on a gas particle at `x` with softening `eps`.

@@ -84,7 +84,7 @@ macro_rules! pixel_loops {
             };
             if i1 < i0 || j1 < j0 {
                 if !by_integral {
-                    add_to_own_pixel(band, particle);
+                    add_to_own_pixel(band, u, v, weight);
                 }
                 return;
             }
@@ -105,7 +105,7 @@ macro_rules! pixel_loops {
             } else {
                 let total = rows::sum_of_lanes(sums);
                 if total <= 0.0 {
-                    add_to_own_pixel(band, particle);
+                    add_to_own_pixel(band, u, v, weight);
                     return;
                 }
                 weight / total
@@ -131,13 +131,13 @@ macro_rules! pixel_loops {
             }
         }
 
-        /// A particle without pixel centres within 2h: its whole weight to the pixel holding it.
+        /// A particle at (u, v) without pixel centres within 2h: its whole
+        /// (scaled) weight to the pixel holding it.
         $(#[target_feature(enable = $feature)])?
         #[inline]
-        fn add_to_own_pixel(band: &mut Band, particle: Splat) {
-            let [u, v, _, weight] = particle;
+        fn add_to_own_pixel(band: &mut Band, u: f64, v: f64, weight: f64) {
             let (row, first_column) = (v.floor() as i64, u.floor() as i64);
-            add_row(band, row, first_column, &[1.0], (weight * band.weight_scale) as f32);
+            add_row(band, row, first_column, &[1.0], weight as f32);
         }
 
         /// Adds `scale` × `values` to the pixels of `row` from `first_column`

@@ -374,7 +374,7 @@ fn sort_into_bands(
         .into_par_iter()
         .map_init(Vec::<Placed>::new, |placed, chunk| {
             placed.clear();
-            let mut starts = vec![0; bands + 1];
+            let (mut starts, mut largest_weight) = (vec![0; bands + 1], 0.0f64);
             for k in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
                 let splat = match see(k) {
                     Seen::Shown(splat) => splat,
@@ -388,6 +388,7 @@ fn sort_into_bands(
                         *count += 1;
                     }
                     placed.push((splat, first as u32, last as u32));
+                    largest_weight = largest_weight.max(splat[3].abs());
                 }
             }
             for b in 0..bands {
@@ -396,8 +397,6 @@ fn sort_into_bands(
             let mut next = starts.clone();
             let mut splats = spare_splats();
             splats.resize(starts[bands], [0.0; 4]);
-            let largest_weight =
-                placed.iter().map(|(splat, ..)| splat[3].abs()).fold(0.0, f64::max);
             for &(splat, first, last) in placed.iter() {
                 for slot in &mut next[first as usize..=last as usize] {
                     splats[*slot] = splat;
@@ -464,8 +463,9 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
 /// Splatter: the image (height × width, row-major, top row first) of
 /// Σ_particles weight × (normalised projected kernel) per pixel; each
 /// particle's `weight` is spread over the grid so that its sum over the
-/// (unbounded) grid is the weight (to single-precision rounding, or to 1e-4 for particles of
-/// h ≥ 2.5 pixels), and only the part falling outside the image is lost.
+/// (unbounded) grid is the weight (to single-precision rounding, or to 1e-4
+/// for particles of h ≥ 2.5 pixels), and only the part falling outside the
+/// image is lost.
 /// Particles whose 2h circle holds no pixel centre put their whole weight
 /// into the pixel that contains them.
 pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f64>> {
