@@ -45,7 +45,7 @@ impl Band<'_> {
 /// The pixel loops, with the kernel evaluated along rows by `$along_row`,
 /// compiled with the target features listed.
 macro_rules! pixel_loops {
-    ($along_row:path $(, $feature:literal)?) => {
+    ($along_row:path, $add_along_row:path, $deposit_small:path $(, $feature:literal)?) => {
         use super::*;
 
         $(#[target_feature(enable = $feature)])?
@@ -64,7 +64,11 @@ macro_rules! pixel_loops {
         /// (unbounded) grid, or for h ≥ 2.5 pixels by the kernel's integral.
         /// The values are computed on the rectangle of pixel centres within
         /// 2h along each axis (zero beyond 2h), its rows padded for the
-        /// vector path, so that the loops have few branches.
+        /// vector path, so that the loops have few branches. A particle of
+        /// at most `LANES` columns and `SMALL_ROWS` rows is kept in
+        /// registers (`deposit_small`), one normalised by the integral and
+        /// inside the image is deposited row by row as it is evaluated; the
+        /// others go through `scratch`.
         $(#[target_feature(enable = $feature)])?
         #[inline]
         fn add_particle(band: &mut Band, table: &ProjectedKernel, particle: Splat, scratch: &mut Vec<f32>) {
@@ -90,30 +94,46 @@ macro_rules! pixel_loops {
             }
             let count = (i1 - i0 + 1) as usize;
             let (columns, row_count) = (rows::padded_length(count), (j1 - j0 + 1) as usize);
+            let within_columns = i0 >= 0 && i0 + columns as i64 <= band.width as i64;
+            let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
+            if within_columns && !by_integral && columns == rows::LANES && row_count <= rows::SMALL_ROWS {
+                let small = rows::Small { du0, first_row: j0, first_column: i0 as usize, v, row_count, to_index };
+                if !$deposit_small(table, band, small, weight) {
+                    add_to_own_pixel(band, u, v, weight);
+                }
+                return;
+            }
+            let inside = within_columns && j0 >= band.first_row && j0 + row_count as i64 <= band.last_row;
+            let integral_scale = (weight / (std::f64::consts::PI * h * h)) as f32;
+            if by_integral && inside {
+                // Whole padded rows in the image: deposited as they are evaluated.
+                let start = (j0 - band.first_row) as usize * band.width + i0 as usize;
+                for r in 0..row_count {
+                    let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
+                    let pixels = &mut band.rows[start + r * band.width..][..columns];
+                    $add_along_row(table, pixels, du0, dv * dv, to_index, integral_scale);
+                }
+                return;
+            }
             if scratch.len() < columns * row_count {
                 scratch.resize(columns * row_count, 0.0);
             }
             let values = &mut scratch[..columns * row_count];
-            let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
             let mut sums = [0.0; rows::LANES];
             for (r, row_values) in values.chunks_exact_mut(columns).enumerate() {
                 let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
                 $along_row(table, row_values, du0, dv * dv, to_index, &mut sums);
             }
             let scale = if by_integral {
-                weight / (std::f64::consts::PI * h * h)
+                integral_scale
             } else {
                 let total = rows::sum_of_lanes(sums);
                 if total <= 0.0 {
                     add_to_own_pixel(band, u, v, weight);
                     return;
                 }
-                weight / total
-            } as f32;
-            let inside = j0 >= band.first_row
-                && j0 + row_count as i64 <= band.last_row
-                && i0 >= 0
-                && i0 + columns as i64 <= band.width as i64;
+                (weight / total) as f32
+            };
             if inside {
                 // The common case, without clipping: whole padded rows (the
                 // padding adds zeros).
@@ -165,12 +185,12 @@ macro_rules! pixel_loops {
 }
 
 mod any {
-    pixel_loops!(rows::along_row_any);
+    pixel_loops!(rows::along_row_any, rows::add_along_row_any, rows::deposit_small_any);
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    pixel_loops!(rows::along_row_avx2, "avx2");
+    pixel_loops!(rows::along_row_avx2, rows::add_along_row_avx2, rows::deposit_small_avx2, "avx2");
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]

@@ -396,13 +396,17 @@ fn sort_into_bands(
             }
             let mut next = starts.clone();
             let mut splats = spare_splats();
-            splats.resize(starts[bands], [0.0; 4]);
+            splats.reserve(starts[bands]);
+            let slots = &mut splats.spare_capacity_mut()[..starts[bands]];
             for &(splat, first, last) in placed.iter() {
                 for slot in &mut next[first as usize..=last as usize] {
-                    splats[*slot] = splat;
+                    slots[*slot].write(splat);
                     *slot += 1;
                 }
             }
+            // SAFETY: the counts gave each band exactly as many slots as
+            // particles touch it, so every slot below starts[bands] is written.
+            unsafe { splats.set_len(starts[bands]) };
             Ok(ChunkBands { splats, starts, largest_weight })
         })
         .collect();

@@ -1,9 +1,12 @@
-//! The projected kernel along a row of pixels: the innermost loop of splatter.
+//! The projected kernel along rows of pixels: the innermost loops of
+//! splatter, evaluating (and, where the scale is known or the particle is
+//! small, depositing) a particle's values.
 //!
 //! In single precision; on x86-64 processors with AVX2 eight pixels are
 //! evaluated at a time, elsewhere one at a time. Both paths perform the same
 //! operations in the same order, so they give the same bits.
 
+use super::bands::Band;
 use super::{ProjectedKernel, Q2_POINTS};
 
 /// Pixels evaluated at a time on the vector path; rows handed to the
@@ -40,6 +43,90 @@ pub(super) fn along_row_any(
     }
 }
 
+/// Adds `scale` × the kernel at the pixels of `pixels` (a `padded_length`;
+/// pixel k as in `along_row_any`), in the same operations as `along_row_any`
+/// followed by the deposit.
+#[inline(always)]
+pub(super) fn add_along_row_any(
+    table: &ProjectedKernel,
+    pixels: &mut [f32],
+    du0: f32,
+    dv2: f32,
+    to_index: f32,
+    scale: f32,
+) {
+    for (k, pixel) in pixels.iter_mut().enumerate() {
+        let du = du0 + k as f32;
+        *pixel += scale * table.at_index((du * du + dv2) * to_index);
+    }
+}
+
+/// `add_along_row_any` eight pixels at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn add_along_row_avx2(
+    table: &ProjectedKernel,
+    pixels: &mut [f32],
+    du0: f32,
+    dv2: f32,
+    to_index: f32,
+    scale: f32,
+) {
+    use std::arch::x86_64::*;
+    for (k, chunk) in pixels.chunks_exact_mut(LANES).enumerate() {
+        let w = kernel_at_lanes(table, du0, (k * LANES) as f32, dv2, to_index);
+        // SAFETY: `chunk` holds eight values.
+        unsafe {
+            let sum = _mm256_add_ps(
+                _mm256_loadu_ps(chunk.as_ptr()),
+                _mm256_mul_ps(_mm256_set1_ps(scale), w),
+            );
+            _mm256_storeu_ps(chunk.as_mut_ptr(), sum);
+        }
+    }
+}
+
+/// The kernel at eight consecutive pixels of a row: pixel k (0 to 7) lies
+/// du0 + first + k pixels across from the particle, √dv2 along the column.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn kernel_at_lanes(
+    table: &ProjectedKernel,
+    du0: f32,
+    first: f32,
+    dv2: f32,
+    to_index: f32,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let pairs = table.by_q2.as_ptr() as *const i64;
+    let c = _mm256_set1_ps;
+    let lanes = _mm256_set_ps(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0);
+    // Lanes 0, 1, 4, 5 then 2, 3, 6, 7: after the two gathers of (value,
+    // step) pairs, unpacking within 128-bit halves restores lanes 0 to 7.
+    let halves = _mm256_set_epi32(7, 6, 3, 2, 5, 4, 1, 0);
+    let du = _mm256_add_ps(c(du0), _mm256_add_ps(c(first), lanes));
+    let q2 = _mm256_add_ps(_mm256_mul_ps(du, du), c(dv2));
+    let x = _mm256_min_ps(_mm256_mul_ps(q2, c(to_index)), c(LAST_INDEX));
+    let i = _mm256_cvttps_epi32(x);
+    let t = _mm256_sub_ps(x, _mm256_cvtepi32_ps(i));
+    let i = _mm256_permutevar8x32_epi32(i, halves);
+    // SAFETY: 0 ≤ i ≤ LAST_INDEX < Q2_POINTS, the table's length in pairs.
+    let (low, high) = unsafe {
+        (
+            _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(pairs, _mm256_castsi256_si128(i))),
+            _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(
+                pairs,
+                _mm256_extracti128_si256::<1>(i),
+            )),
+        )
+    };
+    let value = _mm256_shuffle_ps::<0b10_00_10_00>(low, high);
+    let step = _mm256_shuffle_ps::<0b11_01_11_01>(low, high);
+    _mm256_add_ps(value, _mm256_mul_ps(t, step))
+}
+
 /// `along_row_any` eight pixels at a time; `out.len()` is a `padded_length`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -54,40 +141,123 @@ pub(super) fn along_row_avx2(
 ) {
     use std::arch::x86_64::*;
     debug_assert_eq!(out.len() % LANES, 0);
-    let pairs = table.by_q2.as_ptr() as *const i64;
-    let c = _mm256_set1_ps;
-    let lanes = _mm256_set_ps(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0);
-    // Lanes 0, 1, 4, 5 then 2, 3, 6, 7: after the two gathers of (value,
-    // step) pairs, unpacking within 128-bit halves restores lanes 0 to 7.
-    let halves = _mm256_set_epi32(7, 6, 3, 2, 5, 4, 1, 0);
-    let (du0, dv2, to_index, last) = (c(du0), c(dv2), c(to_index), c(LAST_INDEX));
     // SAFETY: `sums` holds eight values.
     let mut sum = unsafe { _mm256_loadu_ps(sums.as_ptr()) };
     for (k, chunk) in out.chunks_exact_mut(LANES).enumerate() {
-        let du = _mm256_add_ps(du0, _mm256_add_ps(c((k * LANES) as f32), lanes));
-        let q2 = _mm256_add_ps(_mm256_mul_ps(du, du), dv2);
-        let x = _mm256_min_ps(_mm256_mul_ps(q2, to_index), last);
-        let i = _mm256_cvttps_epi32(x);
-        let t = _mm256_sub_ps(x, _mm256_cvtepi32_ps(i));
-        let i = _mm256_permutevar8x32_epi32(i, halves);
-        // SAFETY: 0 ≤ i ≤ LAST_INDEX < Q2_POINTS, the table's length in
-        // pairs, and `chunk` holds eight values.
-        unsafe {
-            let low =
-                _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(pairs, _mm256_castsi256_si128(i)));
-            let high = _mm256_castsi256_ps(_mm256_i32gather_epi64::<8>(
-                pairs,
-                _mm256_extracti128_si256::<1>(i),
-            ));
-            let value = _mm256_shuffle_ps::<0b10_00_10_00>(low, high);
-            let step = _mm256_shuffle_ps::<0b11_01_11_01>(low, high);
-            let w = _mm256_add_ps(value, _mm256_mul_ps(t, step));
-            _mm256_storeu_ps(chunk.as_mut_ptr(), w);
-            sum = _mm256_add_ps(sum, w);
-        }
+        let w = kernel_at_lanes(table, du0, (k * LANES) as f32, dv2, to_index);
+        // SAFETY: `chunk` holds eight values.
+        unsafe { _mm256_storeu_ps(chunk.as_mut_ptr(), w) };
+        sum = _mm256_add_ps(sum, w);
     }
     // SAFETY: as above.
     unsafe { _mm256_storeu_ps(sums.as_mut_ptr(), sum) };
+}
+
+/// Most rows a particle deposited by `deposit_small_*` may span.
+pub(super) const SMALL_ROWS: usize = 10;
+
+/// A particle whose pixel centres within 2h fit in `LANES` columns (of the
+/// image) and at most `SMALL_ROWS` rows: its pixels are those of `row_count`
+/// image rows from `first_row` on, `LANES` columns from `first_column` on;
+/// `du0` as in `along_row_any`, v (the particle's) in pixels.
+#[derive(Clone, Copy)]
+pub(super) struct Small {
+    pub du0: f32,
+    pub first_row: i64,
+    pub first_column: usize,
+    pub v: f64,
+    pub row_count: usize,
+    pub to_index: f32,
+}
+
+impl Small {
+    /// dv² of row r (the row's pixel centres against the particle).
+    #[inline(always)]
+    fn dv2(&self, r: usize) -> f32 {
+        let dv = ((self.first_row + r as i64) as f64 + 0.5 - self.v) as f32;
+        dv * dv
+    }
+
+    /// Its rows r (counted from `first_row`) that lie in `band`.
+    #[inline(always)]
+    fn rows_in(&self, band: &Band) -> std::ops::Range<usize> {
+        let first = (band.first_row - self.first_row).max(0) as usize;
+        first..((band.last_row - self.first_row).max(0) as usize).min(self.row_count)
+    }
+
+    /// Where row r's first pixel lies in `band.rows` (r among `rows_in(band)`).
+    #[inline(always)]
+    fn start_in(&self, band: &Band, r: usize) -> usize {
+        (self.first_row + r as i64 - band.first_row) as usize * band.width + self.first_column
+    }
+}
+
+/// Adds `weight` spread over the pixels of a small particle, normalised by
+/// the sum of its values over all its rows, to those in `band`. With the same operations in the same order as
+/// `along_row_any` and the general deposit, so the same bits. Returns false
+/// (adding nothing) when no value is positive.
+#[inline(always)]
+pub(super) fn deposit_small_any(
+    table: &ProjectedKernel,
+    band: &mut Band,
+    small: Small,
+    weight: f64,
+) -> bool {
+    let mut values = [[0.0f32; LANES]; SMALL_ROWS];
+    let mut sums = [0.0f32; LANES];
+    for (r, row) in values[..small.row_count].iter_mut().enumerate() {
+        along_row_any(table, row, small.du0, small.dv2(r), small.to_index, &mut sums);
+    }
+    let total = sum_of_lanes(sums);
+    if total <= 0.0 {
+        return false;
+    }
+    let scale = (weight / total) as f32;
+    for r in small.rows_in(band) {
+        let start = small.start_in(band, r);
+        for (pixel, w) in band.rows[start..start + LANES].iter_mut().zip(&values[r]) {
+            *pixel += scale * *w;
+        }
+    }
+    true
+}
+
+/// `deposit_small_any` with the rows held in vector registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn deposit_small_avx2(
+    table: &ProjectedKernel,
+    band: &mut Band,
+    small: Small,
+    weight: f64,
+) -> bool {
+    use std::arch::x86_64::*;
+    let mut values = [_mm256_setzero_ps(); SMALL_ROWS];
+    let mut sum = _mm256_setzero_ps();
+    for (r, row) in values[..small.row_count].iter_mut().enumerate() {
+        *row = kernel_at_lanes(table, small.du0, 0.0, small.dv2(r), small.to_index);
+        sum = _mm256_add_ps(sum, *row);
+    }
+    let mut sums = [0.0f32; LANES];
+    // SAFETY: `sums` holds eight values.
+    unsafe { _mm256_storeu_ps(sums.as_mut_ptr(), sum) };
+    let total = sum_of_lanes(sums);
+    if total <= 0.0 {
+        return false;
+    }
+    let scale = _mm256_set1_ps((weight / total) as f32);
+    for r in small.rows_in(band) {
+        let start = small.start_in(band, r);
+        let pixels = &mut band.rows[start..start + LANES];
+        // SAFETY: `pixels` holds eight values.
+        unsafe {
+            let sum =
+                _mm256_add_ps(_mm256_loadu_ps(pixels.as_ptr()), _mm256_mul_ps(scale, values[r]));
+            _mm256_storeu_ps(pixels.as_mut_ptr(), sum);
+        }
+    }
+    true
 }
 
 /// The sum of the partial sums, in a fixed order, in double precision.
