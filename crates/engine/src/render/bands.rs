@@ -196,7 +196,7 @@ mod avx2 {
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
-    use crate::render::{sort_into_bands, Seen, BAND};
+    use crate::render::{place_seen, sort_into_bands, Seen, BAND};
 
     /// Particles of every size against a pixel, some across the image's edges.
     fn particles(n: usize) -> Vec<Splat> {
@@ -223,7 +223,10 @@ mod tests {
         }
         let (width, height) = (120, 130);
         let splats = particles(4000);
-        let parts = sort_into_bands(splats.len(), height, |k| Seen::Shown(splats[k])).unwrap();
+        let parts = sort_into_bands(splats.len(), height, |particles, placed| {
+            place_seen(|k| Seen::Shown(splats[k]), particles, height, placed)
+        })
+        .unwrap();
         let table = ProjectedKernel::get();
         let image = |vector: bool| {
             let mut image = vec![0.0; width * height];

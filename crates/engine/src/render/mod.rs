@@ -16,8 +16,10 @@
 //! that any range of them fits, and the image is returned in double.
 
 mod bands;
+mod project;
 mod rows;
 
+use std::ops::Range;
 use std::sync::{Mutex, OnceLock};
 
 use bands::{Band, Splat};
@@ -270,8 +272,10 @@ impl Camera {
     pub fn splatter(&self, scene: &Scene<'_>) -> Result<Vec<f64>> {
         self.check(scene)?;
         let n = scene.position.len();
-        let parts = sort_into_bands(n, self.height, |k| self.see(scene, k, true))
-            .map_err(|k| self.invalid(scene, k))?;
+        let parts = sort_into_bands(n, self.height, |particles, placed| {
+            self.place(scene, particles, placed)
+        })
+        .map_err(|k| self.invalid(scene, k))?;
         Ok(splatter_bands(parts, self.width, self.height))
     }
 
@@ -362,34 +366,26 @@ type Placed = (Splat, u32, u32);
 
 /// For each chunk of particles (in order), its particles sorted by band of
 /// rows (a counting sort): each band then reads its particles from
-/// contiguous memory, in particle order. `see(k)` says how the pixel loops
-/// see particle k; the first invalid one is returned as Err.
+/// contiguous memory, in particle order. `place(particles, placed)` appends
+/// the shown particles of a range, in order, with the bands they reach (see
+/// `place_seen`); the first invalid one is returned as Err.
 fn sort_into_bands(
     n: usize,
     height: usize,
-    see: impl Fn(usize) -> Seen + Sync,
+    place: impl Fn(Range<usize>, &mut Vec<Placed>) -> std::result::Result<(), usize> + Sync,
 ) -> std::result::Result<Vec<ChunkBands>, usize> {
     let bands = height.div_ceil(BAND);
     let parts: Vec<_> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map_init(Vec::<Placed>::new, |placed, chunk| {
             placed.clear();
+            place(chunk * CHUNK..((chunk + 1) * CHUNK).min(n), placed)?;
             let (mut starts, mut largest_weight) = (vec![0; bands + 1], 0.0f64);
-            for k in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
-                let splat = match see(k) {
-                    Seen::Shown(splat) => splat,
-                    Seen::Hidden => continue,
-                    Seen::Invalid => return Err(k),
-                };
-                // A particle without pixel centres in reach still fills its own pixel.
-                if let Some((j0, j1)) = rows_touched(splat[1], (2.0 * splat[2]).max(0.5), height) {
-                    let (first, last) = (j0 / BAND, j1 / BAND);
-                    for count in &mut starts[first + 1..=last + 1] {
-                        *count += 1;
-                    }
-                    placed.push((splat, first as u32, last as u32));
-                    largest_weight = largest_weight.max(splat[3].abs());
+            for &(splat, first, last) in placed.iter() {
+                for count in &mut starts[first as usize + 1..=last as usize + 1] {
+                    *count += 1;
                 }
+                largest_weight = largest_weight.max(splat[3].abs());
             }
             for b in 0..bands {
                 starts[b + 1] += starts[b];
@@ -411,6 +407,33 @@ fn sort_into_bands(
         })
         .collect();
     parts.into_iter().collect()
+}
+
+/// Places the particles of a range as `see(k)` shows them (see `place`).
+fn place_seen(
+    see: impl Fn(usize) -> Seen,
+    particles: Range<usize>,
+    height: usize,
+    placed: &mut Vec<Placed>,
+) -> std::result::Result<(), usize> {
+    for k in particles {
+        match see(k) {
+            Seen::Shown(splat) => place(splat, height, placed),
+            Seen::Hidden => {}
+            Seen::Invalid => return Err(k),
+        }
+    }
+    Ok(())
+}
+
+/// Appends a shown particle with the bands its rows reach to `placed` (a
+/// particle without pixel centres in reach still fills its own pixel; one
+/// whose rows miss the image is left out).
+#[inline(always)]
+fn place(splat: Splat, height: usize, placed: &mut Vec<Placed>) {
+    if let Some((j0, j1)) = rows_touched(splat[1], (2.0 * splat[2]).max(0.5), height) {
+        placed.push((splat, (j0 / BAND) as u32, (j1 / BAND) as u32));
+    }
 }
 
 /// The rows of an image `height` tall with pixel centres within `reach` of
@@ -477,9 +500,12 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
     if let Some(i) = p.h.iter().position(|h| !(h.is_finite() && *h > 0.0)) {
         ensure_argument!(false, "h", "particle {i} has h = {} (expected > 0)", p.h[i]);
     }
-    let parts = sort_into_bands(p.u.len(), height, |k| match p.weight[k] {
+    let see = |k: usize| match p.weight[k] {
         0.0 => Seen::Hidden,
         weight => Seen::Shown([p.u[k], p.v[k], p.h[k], weight]),
+    };
+    let parts = sort_into_bands(p.u.len(), height, |particles, placed| {
+        place_seen(see, particles, height, placed)
     })
     .expect("check has validated every particle");
     Ok(splatter_bands(parts, width, height))

@@ -1,0 +1,209 @@
+//! The camera's projection of splatter's particles onto the image, four
+//! particles at a time on x86-64 processors with AVX2 and one at a time
+//! elsewhere (`Camera::see`). Both perform the same operations in the same
+//! order, so they show the same particles with the same bits.
+
+use std::ops::Range;
+
+use super::{place_seen, Camera, Placed, Scene};
+
+impl Camera {
+    /// Places the shown particles of `particles` for splatter, in order
+    /// (see `sort_into_bands`); the first invalid one is returned as Err.
+    pub(super) fn place(
+        &self,
+        scene: &Scene<'_>,
+        particles: Range<usize>,
+        placed: &mut Vec<Placed>,
+    ) -> std::result::Result<(), usize> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has just been found to support AVX2.
+            return unsafe { self.place_avx2(scene, particles, placed) };
+        }
+        place_seen(|k| self.see(scene, k, true), particles, self.height, placed)
+    }
+
+    /// `place` four particles at a time. A group of four with an invalid
+    /// particle goes through `see` one by one, so the error names the first.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn place_avx2(
+        &self,
+        scene: &Scene<'_>,
+        particles: Range<usize>,
+        placed: &mut Vec<Placed>,
+    ) -> std::result::Result<(), usize> {
+        use std::arch::x86_64::*;
+        let c = _mm256_set1_pd;
+        let zero = _mm256_setzero_pd();
+        let per_au = c(1.0 / self.pixel_au);
+        let (width, height) = (self.width as f64, self.height as f64);
+        let rotation = self.rotation.map(|row| row.map(|x| c(x)));
+        let centre = self.centre.map(|x| c(x));
+        let finite = |a: __m256d| _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(a, a), zero);
+        let all = |masks: &[__m256d]| masks.iter().fold(masks[0], |a, &b| _mm256_and_pd(a, b));
+        let groups_end = particles.start + particles.len() / 4 * 4;
+        for k in (particles.start..groups_end).step_by(4) {
+            let x = &scene.position[k..k + 4];
+            let position: [__m256d; 3] =
+                std::array::from_fn(|a| _mm256_set_pd(x[3][a], x[2][a], x[1][a], x[0][a]));
+            let (h, weight) = (&scene.h[k..k + 4], &scene.weight[k..k + 4]);
+            // SAFETY: both slices hold four values.
+            let (h, weight) =
+                unsafe { (_mm256_loadu_pd(h.as_ptr()), _mm256_loadu_pd(weight.as_ptr())) };
+            let valid = all(&[
+                finite(position[0]),
+                finite(position[1]),
+                finite(position[2]),
+                finite(weight),
+                finite(h),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(h, zero),
+            ]);
+            if _mm256_movemask_pd(valid) != 0b1111 {
+                place_seen(|j| self.see(scene, j, true), k..k + 4, self.height, placed)?;
+                continue;
+            }
+            let offset: [__m256d; 3] =
+                std::array::from_fn(|a| _mm256_sub_pd(position[a], centre[a]));
+            let local = |axis: usize| {
+                let row = &rotation[axis];
+                let xy = _mm256_add_pd(
+                    _mm256_mul_pd(row[0], offset[0]),
+                    _mm256_mul_pd(row[1], offset[1]),
+                );
+                _mm256_add_pd(xy, _mm256_mul_pd(row[2], offset[2]))
+            };
+            let depth = _mm256_andnot_pd(c(-0.0), local(2));
+            let u = _mm256_add_pd(_mm256_mul_pd(local(0), per_au), c(0.5 * width));
+            let v = _mm256_sub_pd(c(0.5 * height), _mm256_mul_pd(local(1), per_au));
+            let h = _mm256_mul_pd(h, per_au);
+            let reach = _mm256_add_pd(_mm256_mul_pd(c(2.0), h), c(1.0));
+            // The rows of `rows_touched`.
+            let row_reach = _mm256_max_pd(_mm256_mul_pd(c(2.0), h), c(0.5));
+            let low = _mm256_max_pd(_mm256_sub_pd(_mm256_sub_pd(v, row_reach), c(0.5)), zero);
+            let high =
+                _mm256_min_pd(_mm256_sub_pd(_mm256_add_pd(v, row_reach), c(0.5)), c(height - 1.0));
+            let (first_row, last_row) = (_mm256_ceil_pd(low), _mm256_floor_pd(high));
+            let shown = all(&[
+                _mm256_cmp_pd::<_CMP_NEQ_OQ>(weight, zero),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(depth, c(self.half_depth_au)),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_add_pd(u, reach), zero),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(u, reach), c(width)),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_add_pd(v, reach), zero),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_sub_pd(v, reach), c(height)),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(high, zero),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(low, high),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(first_row, last_row),
+            ]);
+            let shown = _mm256_movemask_pd(shown);
+            if shown == 0 {
+                continue;
+            }
+            let lanes = |a: __m256d| {
+                let mut values = [0.0; 4];
+                // SAFETY: `values` holds four values.
+                unsafe { _mm256_storeu_pd(values.as_mut_ptr(), a) };
+                values
+            };
+            let (u, v, h, weight) = (lanes(u), lanes(v), lanes(h), lanes(weight));
+            let (first_row, last_row) = (lanes(first_row), lanes(last_row));
+            for lane in 0..4 {
+                if shown >> lane & 1 == 1 && scene.selected.is_none_or(|mask| mask[k + lane]) {
+                    // Rows in [0, height): exact conversions.
+                    let bands = [first_row[lane], last_row[lane]].map(|row| row as u32 / BAND_U32);
+                    placed.push(([u[lane], v[lane], h[lane], weight[lane]], bands[0], bands[1]));
+                }
+            }
+        }
+        place_seen(|k| self.see(scene, k, true), groups_end..particles.end, self.height, placed)
+    }
+}
+
+/// `BAND` as the band index arithmetic above uses it.
+const BAND_U32: u32 = super::BAND as u32;
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    /// Particles' arrays, as a `Scene` borrows them.
+    struct Particles {
+        position: Vec<[f64; 3]>,
+        h: Vec<f64>,
+        weight: Vec<f64>,
+        selected: Vec<bool>,
+    }
+
+    /// A rotated camera with a finite depth, and particles in and around
+    /// its box: some unselected, of weight 0, across the image's edges.
+    fn camera_and_particles(n: usize) -> (Camera, Particles) {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (a, b) = (0.7f64, 0.3f64);
+        let rotation = [
+            [a.cos(), a.sin(), 0.0],
+            [-a.sin() * b.cos(), a.cos() * b.cos(), b.sin()],
+            [a.sin() * b.sin(), -a.cos() * b.sin(), b.cos()],
+        ];
+        let camera = Camera {
+            rotation,
+            centre: [1.5, -2.0, 0.3],
+            pixel_au: 0.05,
+            width: 130,
+            height: 97,
+            half_depth_au: 2.5,
+        };
+        let position = (0..n).map(|_| [0.0; 3].map(|_| 10.0 * uniform() - 5.0)).collect();
+        let h = (0..n).map(|_| 0.002 * (500.0f64).powf(uniform())).collect();
+        let weight = (0..n).map(|k| if k % 11 == 0 { 0.0 } else { uniform() }).collect();
+        let selected = (0..n).map(|k| k % 5 != 0).collect();
+        (camera, Particles { position, h, weight, selected })
+    }
+
+    #[test]
+    fn vector_and_one_by_one_projections_place_the_same_particles() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this processor: only the one-by-one projection exists here");
+            return;
+        }
+        let (camera, Particles { position, h, weight, selected }) = camera_and_particles(10_003);
+        for selected in [None, Some(&selected[..])] {
+            let scene = Scene { position: &position, h: &h, weight: &weight, selected };
+            let (mut vector, mut one_by_one) = (Vec::new(), Vec::new());
+            // SAFETY: AVX2 was detected above.
+            unsafe { camera.place_avx2(&scene, 0..position.len(), &mut vector) }.unwrap();
+            let see = |k| camera.see(&scene, k, true);
+            place_seen(see, 0..position.len(), camera.height, &mut one_by_one).unwrap();
+            assert!(vector.len() > 1000 && vector.len() < position.len() / 2);
+            let bits = |placed: &[Placed]| -> Vec<_> {
+                placed.iter().map(|(s, first, last)| (s.map(f64::to_bits), *first, *last)).collect()
+            };
+            assert_eq!(bits(&vector), bits(&one_by_one));
+        }
+    }
+
+    #[test]
+    fn the_first_invalid_particle_is_reported() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let (camera, Particles { mut position, mut h, weight, .. }) = camera_and_particles(100);
+        position[57][1] = f64::NAN;
+        h[62] = 0.0;
+        h[90] = f64::INFINITY;
+        let scene = Scene { position: &position, h: &h, weight: &weight, selected: None };
+        // SAFETY: AVX2 was detected above.
+        let result = unsafe { camera.place_avx2(&scene, 0..100, &mut Vec::new()) };
+        assert_eq!(result, Err(57));
+        let result = unsafe { camera.place_avx2(&scene, 58..100, &mut Vec::new()) };
+        assert_eq!(result, Err(62));
+        let result = unsafe { camera.place_avx2(&scene, 63..100, &mut Vec::new()) };
+        assert_eq!(result, Err(90));
+    }
+}
