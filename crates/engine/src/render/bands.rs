@@ -200,13 +200,7 @@ mod tests {
 
     /// Particles of every size against a pixel, some across the image's edges.
     fn particles(n: usize) -> Vec<Splat> {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::render::uniform_numbers(0x2545_f491_4f6c_dd1d_u64);
         (0..n)
             .map(|_| {
                 let h = 0.05 * (600.0f64).powf(uniform());

@@ -534,6 +534,18 @@ fn deposit_pointlike(image: &mut [f64], width: usize, height: usize, [u, v, weig
     }
 }
 
+/// Reproducible numbers uniform in [0, 1) for the tests (xorshift64).
+#[cfg(test)]
+fn uniform_numbers(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -138,13 +138,7 @@ mod tests {
     /// A rotated camera with a finite depth, and particles in and around
     /// its box: some unselected, of weight 0, across the image's edges.
     fn camera_and_particles(n: usize) -> (Camera, Particles) {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::render::uniform_numbers(0x9e37_79b9_7f4a_7c15_u64);
         let (a, b) = (0.7f64, 0.3f64);
         let rotation = [
             [a.cos(), a.sin(), 0.0],
