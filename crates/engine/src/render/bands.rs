@@ -42,8 +42,10 @@ impl Band<'_> {
     }
 }
 
-/// The pixel loops, with the kernel evaluated along rows by `$along_row`,
-/// compiled with the target features listed.
+/// The pixel loops, with the kernel evaluated along rows by `$along_row`
+/// (values kept), `$add_along_row` (deposited as evaluated) and
+/// `$deposit_small` (a small particle in registers), compiled with the
+/// target features listed.
 macro_rules! pixel_loops {
     ($along_row:path, $add_along_row:path, $deposit_small:path $(, $feature:literal)?) => {
         use super::*;

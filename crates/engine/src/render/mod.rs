@@ -1,7 +1,8 @@
 //! Pointlike and splatter deposition of particles onto pixel grids (SPEC §9).
 //!
 //! Particles arrive in space with a `Camera` (the whole render in one call:
-//! projection, selection, depth and the image's edges applied here) or
+//! projection, selection, depth and the image's edges applied here, four
+//! particles at a time in `project`) or
 //! already in pixel units (`Projected`): (u, v) with pixel (i, j) covering
 //! u ∈ [i, i+1), v ∈ [j, j+1) (j counted from the top row), and smoothing
 //! lengths in pixels. Splatter weights are the line-of-sight integral of the
