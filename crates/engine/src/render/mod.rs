@@ -20,7 +20,9 @@ mod bands;
 mod project;
 mod rows;
 
+use std::cmp::Reverse;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use bands::{Band, Splat};
@@ -468,16 +470,29 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
     let largest_weight = parts.iter().map(|part| part.largest_weight).fold(0.0, f64::max);
     let weight_scale = power_of_two_near_inverse(largest_weight);
     let mut image = vec![0.0; width * height];
-    image.par_chunks_mut(BAND * width).enumerate().for_each(|(band, pixels)| {
-        let first_row = (band * BAND) as i64;
-        let last_row = first_row + (pixels.len() / width) as i64;
-        let mut rows = vec![0.0; pixels.len()];
-        let mut band = Band { rows: &mut rows, width, first_row, last_row, weight_scale };
-        band.add_particles(table, &parts);
-        for (pixel, sum) in pixels.iter_mut().zip(rows) {
-            *pixel = f64::from(sum) / weight_scale;
+    let bands: Vec<Mutex<&mut [f64]>> = image.chunks_mut(BAND * width).map(Mutex::new).collect();
+    // The bands with the most particles first, each taken by the next free
+    // thread: a disk's central bands hold most of its particles, and a
+    // fixed split of the bands between threads leaves one waiting.
+    let mut order: Vec<usize> = (0..bands.len()).collect();
+    order.sort_by_key(|&band| {
+        Reverse(parts.iter().map(|part| part.band(band).len()).sum::<usize>())
+    });
+    let next = AtomicUsize::new(0);
+    (0..rayon::current_num_threads()).into_par_iter().for_each(|_| {
+        while let Some(&band) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+            let mut pixels = bands[band].lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            let first_row = (band * BAND) as i64;
+            let last_row = first_row + (pixels.len() / width) as i64;
+            let mut rows = vec![0.0; pixels.len()];
+            let mut band = Band { rows: &mut rows, width, first_row, last_row, weight_scale };
+            band.add_particles(table, &parts);
+            for (pixel, sum) in pixels.iter_mut().zip(rows) {
+                *pixel = f64::from(sum) / weight_scale;
+            }
         }
     });
+    drop(bands);
     let kept: usize = parts.iter().map(|part| part.splats.capacity()).sum();
     if let Ok(mut spare) = SPARE_SPLATS.lock() {
         spare.clear();
