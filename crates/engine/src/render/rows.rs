@@ -154,12 +154,12 @@ pub(super) fn along_row_avx2(
 }
 
 /// Most rows a particle deposited by `deposit_small_*` may span.
-pub(super) const SMALL_ROWS: usize = 10;
+pub(super) const SMALL_ROWS: usize = LANES;
 
 /// A particle whose pixel centres within 2h fit in `LANES` columns (of the
 /// image) and at most `SMALL_ROWS` rows: its pixels are those of `row_count`
 /// image rows from `first_row` on, `LANES` columns from `first_column` on;
-/// `du0` as in `along_row_any`, v (the particle's) in pixels.
+/// `du0` as in `along_row_any`.
 #[derive(Clone, Copy)]
 pub(super) struct Small {
     pub du0: f32,
@@ -171,11 +171,33 @@ pub(super) struct Small {
 }
 
 impl Small {
-    /// dv² of row r (the row's pixel centres against the particle).
+    /// dv² of rows 0 to `LANES` − 1 (their pixel centres against the
+    /// particle, along the column), as the general path computes them.
     #[inline(always)]
-    fn dv2(&self, r: usize) -> f32 {
-        let dv = ((self.first_row + r as i64) as f64 + 0.5 - self.v) as f32;
-        dv * dv
+    fn dv2(&self) -> [f32; LANES] {
+        std::array::from_fn(|r| {
+            let dv = ((self.first_row + r as i64) as f64 + 0.5 - self.v) as f32;
+            dv * dv
+        })
+    }
+
+    /// `dv2` with vector operations (the same, since (first_row + r) + ½ is
+    /// exact either way).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn dv2_avx2(&self) -> [f32; LANES] {
+        use std::arch::x86_64::*;
+        let (centre, v) = (_mm256_set1_pd(self.first_row as f64 + 0.5), _mm256_set1_pd(self.v));
+        let rows = |first: f64| {
+            let offsets = _mm256_set_pd(first + 3.0, first + 2.0, first + 1.0, first);
+            _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(centre, offsets), v))
+        };
+        let dv = _mm256_set_m128(rows(4.0), rows(0.0));
+        let mut dv2 = [0.0f32; LANES];
+        // SAFETY: `dv2` holds eight values.
+        unsafe { _mm256_storeu_ps(dv2.as_mut_ptr(), _mm256_mul_ps(dv, dv)) };
+        dv2
     }
 
     /// Its rows r (counted from `first_row`) that lie in `band`.
@@ -205,8 +227,9 @@ pub(super) fn deposit_small_any(
 ) -> bool {
     let mut values = [[0.0f32; LANES]; SMALL_ROWS];
     let mut sums = [0.0f32; LANES];
+    let dv2 = small.dv2();
     for (r, row) in values[..small.row_count].iter_mut().enumerate() {
-        along_row_any(table, row, small.du0, small.dv2(r), small.to_index, &mut sums);
+        along_row_any(table, row, small.du0, dv2[r], small.to_index, &mut sums);
     }
     let total = sum_of_lanes(sums);
     if total <= 0.0 {
@@ -235,8 +258,9 @@ pub(super) fn deposit_small_avx2(
     use std::arch::x86_64::*;
     let mut values = [_mm256_setzero_ps(); SMALL_ROWS];
     let mut sum = _mm256_setzero_ps();
+    let dv2 = small.dv2_avx2();
     for (r, row) in values[..small.row_count].iter_mut().enumerate() {
-        *row = kernel_at_lanes(table, small.du0, 0.0, small.dv2(r), small.to_index);
+        *row = kernel_at_lanes(table, small.du0, 0.0, dv2[r], small.to_index);
         sum = _mm256_add_ps(sum, *row);
     }
     let mut sums = [0.0f32; LANES];
