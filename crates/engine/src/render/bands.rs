@@ -14,10 +14,11 @@ pub(super) type Splat = [f64; 4];
 
 /// Smoothing lengths (pixels) from which a particle's deposit is normalised
 /// by the kernel's integral π h² instead of the sum of its pixel weights:
-/// from h = 2.5 pixels the sum over pixel centres matches the integral to
-/// 1e-4 at any sub-pixel offset (the midpoint rule on a smooth kernel), so
-/// such a particle is deposited in one pass, without storing its weights.
-const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.5;
+/// from h = 2 pixels the sum over pixel centres matches the integral to
+/// 1.8e-4 at any sub-pixel offset (the midpoint rule on a smooth kernel; at
+/// most 1.75e-4, near h = 2.3, and below 4e-5 from h = 3), so such a
+/// particle is deposited in one pass, without storing its weights.
+const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.0;
 
 /// One band of rows, `first_row` onwards, of an image `width` wide.
 pub(super) struct Band<'a> {
@@ -63,7 +64,7 @@ macro_rules! pixel_loops {
 
         /// Adds a particle's weight spread by its kernel values at the pixel
         /// centres within 2h, normalised by their sum over the whole
-        /// (unbounded) grid, or for h ≥ 2.5 pixels by the kernel's integral.
+        /// (unbounded) grid, or for h ≥ 2 pixels by the kernel's integral.
         /// The values are computed on the rectangle of pixel centres within
         /// 2h along each axis (zero beyond 2h), its rows padded for the
         /// vector path, so that the loops have few branches. A particle of

@@ -7,8 +7,8 @@
 //! u ∈ [i, i+1), v ∈ [j, j+1) (j counted from the top row), and smoothing
 //! lengths in pixels. Splatter weights are the line-of-sight integral of the
 //! cubic spline, tabulated once and interpolated; each particle's weights
-//! are normalised over the pixels it touches (or, from h = 2.5 pixels, by the
-//! kernel's integral, which that sum then matches to 1e-4), so its whole
+//! are normalised over the pixels it touches (or, from h = 2 pixels, by the
+//! kernel's integral, which that sum then matches to 1.8e-4), so its whole
 //! mass lands on the grid whatever its size against a pixel. Images are
 //! summed in bands of rows (`bands`), each band by one thread in particle
 //! order: the same bits for any thread count. The sums are in single
@@ -506,8 +506,8 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
 /// Splatter: the image (height × width, row-major, top row first) of
 /// Σ_particles weight × (normalised projected kernel) per pixel; each
 /// particle's `weight` is spread over the grid so that its sum over the
-/// (unbounded) grid is the weight (to single-precision rounding, or to 1e-4
-/// for particles of h ≥ 2.5 pixels), and only the part falling outside the
+/// (unbounded) grid is the weight (to single-precision rounding, or to
+/// 1.8e-4 for particles of h ≥ 2 pixels), and only the part falling outside the
 /// image is lost.
 /// Particles whose 2h circle holds no pixel centre put their whole weight
 /// into the pixel that contains them.
@@ -582,6 +582,23 @@ mod tests {
             let scaled = image(scale);
             for (a, b) in unit.iter().zip(&scaled) {
                 assert!((a * scale - b).abs() <= 1e-6 * b.abs(), "scale {scale}: {a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn each_particle_deposits_its_weight() {
+        // Normalised by the sum of its values below h = 2 pixels (single
+        // precision), by the kernel's integral from there (the midpoint rule).
+        let mut uniform = uniform_numbers(0x5851_f42d_4c95_7f2d);
+        for step in 0..=80 {
+            let h = 0.1 * 1.05f64.powi(step);
+            let bound = if h < 2.0 { 1e-6 } else { 1.8e-4 };
+            for _ in 0..20 {
+                let (u, v) = ([50.0 + uniform()], [40.0 + uniform()]);
+                let particle = Projected { u: &u, v: &v, h: &[h], weight: &[1.0] };
+                let total: f64 = splatter(&particle, 100, 80).unwrap().iter().sum();
+                assert!((total - 1.0).abs() < bound, "h = {h} at ({}, {}): {total}", u[0], v[0]);
             }
         }
     }
