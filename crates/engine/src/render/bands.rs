@@ -107,14 +107,14 @@ macro_rules! pixel_loops {
                 return;
             }
             let inside = within_columns && j0 >= band.first_row && j0 + row_count as i64 <= band.last_row;
-            let integral_scale = (weight / (std::f64::consts::PI * h * h)) as f32;
+            let integral_scale = || (weight / (std::f64::consts::PI * h * h)) as f32;
             if by_integral && inside {
                 // Whole padded rows in the image: deposited as they are evaluated.
-                let start = (j0 - band.first_row) as usize * band.width + i0 as usize;
+                let (start, scale) = ((j0 - band.first_row) as usize * band.width + i0 as usize, integral_scale());
                 for r in 0..row_count {
-                    let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
+                    let dv = rows::row_offset(j0 + r as i64, v);
                     let pixels = &mut band.rows[start + r * band.width..][..columns];
-                    $add_along_row(table, pixels, du0, dv * dv, to_index, integral_scale);
+                    $add_along_row(table, pixels, du0, dv * dv, to_index, scale);
                 }
                 return;
             }
@@ -124,11 +124,11 @@ macro_rules! pixel_loops {
             let values = &mut scratch[..columns * row_count];
             let mut sums = [0.0; rows::LANES];
             for (r, row_values) in values.chunks_exact_mut(columns).enumerate() {
-                let dv = ((j0 + r as i64) as f64 + 0.5 - v) as f32;
+                let dv = rows::row_offset(j0 + r as i64, v);
                 $along_row(table, row_values, du0, dv * dv, to_index, &mut sums);
             }
             let scale = if by_integral {
-                integral_scale
+                integral_scale()
             } else {
                 let total = rows::sum_of_lanes(sums);
                 if total <= 0.0 {

@@ -120,7 +120,8 @@ impl Camera {
     }
 }
 
-/// `BAND` as the band index arithmetic above uses it.
+/// `BAND` as the band index arithmetic above uses it (in u32: a row converts
+/// from f64 to u32 in one instruction, to usize it does not).
 const BAND_U32: u32 = super::BAND as u32;
 
 #[cfg(all(test, target_arch = "x86_64"))]

@@ -153,6 +153,13 @@ pub(super) fn along_row_avx2(
     unsafe { _mm256_storeu_ps(sums.as_mut_ptr(), sum) };
 }
 
+/// How far the pixel centres of image row `row` lie from a particle at v
+/// (pixels, along the column), as every pixel loop computes it.
+#[inline(always)]
+pub(super) fn row_offset(row: i64, v: f64) -> f32 {
+    (row as f64 + 0.5 - v) as f32
+}
+
 /// Most rows a particle deposited by `deposit_small_*` may span.
 pub(super) const SMALL_ROWS: usize = LANES;
 
@@ -176,13 +183,13 @@ impl Small {
     #[inline(always)]
     fn dv2(&self) -> [f32; LANES] {
         std::array::from_fn(|r| {
-            let dv = ((self.first_row + r as i64) as f64 + 0.5 - self.v) as f32;
+            let dv = row_offset(self.first_row + r as i64, self.v);
             dv * dv
         })
     }
 
-    /// `dv2` with vector operations (the same, since (first_row + r) + ½ is
-    /// exact either way).
+    /// `dv2` with vector operations (the same bits as `row_offset`, since
+    /// (first_row + r) + ½ is exact either way).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
@@ -215,9 +222,10 @@ impl Small {
 }
 
 /// Adds `weight` spread over the pixels of a small particle, normalised by
-/// the sum of its values over all its rows, to those in `band`. With the same operations in the same order as
-/// `along_row_any` and the general deposit, so the same bits. Returns false
-/// (adding nothing) when no value is positive.
+/// the sum of its values over all its rows, to those in `band`; with the
+/// same operations in the same order as `along_row_any` and the general
+/// deposit, so the same bits. Returns false (adding nothing) when no value
+/// is positive.
 #[inline(always)]
 pub(super) fn deposit_small_any(
     table: &ProjectedKernel,
