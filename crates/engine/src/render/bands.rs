@@ -220,8 +220,8 @@ mod tests {
         }
         let (width, height) = (120, 130);
         let splats = particles(4000);
-        let parts = sort_into_bands(splats.len(), height, |particles, placed| {
-            place_seen(|k| Seen::Shown(splats[k]), particles, height, placed)
+        let parts = sort_into_bands(splats.len(), height, |particles, part| {
+            place_seen(|k| Seen::Shown(splats[k]), particles, height, part)
         })
         .unwrap();
         let table = ProjectedKernel::get();

@@ -275,10 +275,9 @@ impl Camera {
     pub fn splatter(&self, scene: &Scene<'_>) -> Result<Vec<f64>> {
         self.check(scene)?;
         let n = scene.position.len();
-        let parts = sort_into_bands(n, self.height, |particles, placed| {
-            self.place(scene, particles, placed)
-        })
-        .map_err(|k| self.invalid(scene, k))?;
+        let parts =
+            sort_into_bands(n, self.height, |particles, part| self.place(scene, particles, part))
+                .map_err(|k| self.invalid(scene, k))?;
         Ok(splatter_bands(parts, self.width, self.height))
     }
 
@@ -331,19 +330,31 @@ pub(super) fn centres_within(centre: f64, reach: f64) -> (i64, i64) {
 /// Rows of the image each thread sums on its own.
 const BAND: usize = 64;
 
-/// The particles of one chunk (in order) that touch each band of rows, each
-/// band's contiguous: band b's are `splats[starts[b]..starts[b + 1]]`.
+/// The particles of one chunk (in order) that touch each band of rows.
 pub(super) struct ChunkBands {
-    splats: Vec<Splat>,
-    starts: Vec<usize>,
+    bands: Vec<Vec<Splat>>,
     /// The largest |weight| among them (0 without any).
     largest_weight: f64,
 }
 
 impl ChunkBands {
+    /// No particles yet in any of `bands` bands.
+    fn new(bands: usize) -> ChunkBands {
+        ChunkBands { bands: spare_splats(bands), largest_weight: 0.0 }
+    }
+
     /// The chunk's particles touching band `band`, in particle order.
     pub(super) fn band(&self, band: usize) -> &[Splat] {
-        &self.splats[self.starts[band]..self.starts[band + 1]]
+        &self.bands[band]
+    }
+
+    /// Adds a shown particle, whose rows reach bands `first` to `last`.
+    #[inline(always)]
+    fn push(&mut self, splat: Splat, first: usize, last: usize) {
+        self.largest_weight = self.largest_weight.max(splat[3].abs());
+        for band in &mut self.bands[first..=last] {
+            band.push(splat);
+        }
     }
 }
 
@@ -357,56 +368,35 @@ static SPARE_SPLATS: Mutex<Vec<Vec<Splat>>> = Mutex::new(Vec::new());
 /// Most memory kept in `SPARE_SPLATS`: the sorted particles of a few million.
 const SPARE_BYTES: usize = 128 << 20;
 
-/// An empty vector, with the capacity of one kept from an earlier image if any.
-fn spare_splats() -> Vec<Splat> {
-    let mut splats = SPARE_SPLATS.lock().ok().and_then(|mut spare| spare.pop()).unwrap_or_default();
-    splats.clear();
-    splats
+/// `count` empty vectors, with the capacities of those kept from an earlier image if any.
+fn spare_splats(count: usize) -> Vec<Vec<Splat>> {
+    let mut spare = SPARE_SPLATS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    (0..count)
+        .map(|_| {
+            let mut splats = spare.pop().unwrap_or_default();
+            splats.clear();
+            splats
+        })
+        .collect()
 }
 
-/// A shown particle and the first and last bands its rows reach.
-type Placed = (Splat, u32, u32);
-
 /// For each chunk of particles (in order), its particles sorted by band of
-/// rows (a counting sort): each band then reads its particles from
-/// contiguous memory, in particle order. `place(particles, placed)` appends
-/// the shown particles of a range, in order, with the bands they reach (see
-/// `place_seen`); the first invalid one is returned as Err.
+/// rows: each band then reads its particles from contiguous memory, in
+/// particle order. `place(particles, part)` adds the shown particles of a
+/// range to the bands they reach, in order (see `place_seen`); the first
+/// invalid one is returned as Err.
 fn sort_into_bands(
     n: usize,
     height: usize,
-    place: impl Fn(Range<usize>, &mut Vec<Placed>) -> std::result::Result<(), usize> + Sync,
+    place: impl Fn(Range<usize>, &mut ChunkBands) -> std::result::Result<(), usize> + Sync,
 ) -> std::result::Result<Vec<ChunkBands>, usize> {
     let bands = height.div_ceil(BAND);
     let parts: Vec<_> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
-        .map_init(Vec::<Placed>::new, |placed, chunk| {
-            placed.clear();
-            place(chunk * CHUNK..((chunk + 1) * CHUNK).min(n), placed)?;
-            let (mut starts, mut largest_weight) = (vec![0; bands + 1], 0.0f64);
-            for &(splat, first, last) in placed.iter() {
-                for count in &mut starts[first as usize + 1..=last as usize + 1] {
-                    *count += 1;
-                }
-                largest_weight = largest_weight.max(splat[3].abs());
-            }
-            for b in 0..bands {
-                starts[b + 1] += starts[b];
-            }
-            let mut next = starts.clone();
-            let mut splats = spare_splats();
-            splats.reserve(starts[bands]);
-            let slots = &mut splats.spare_capacity_mut()[..starts[bands]];
-            for &(splat, first, last) in placed.iter() {
-                for slot in &mut next[first as usize..=last as usize] {
-                    slots[*slot].write(splat);
-                    *slot += 1;
-                }
-            }
-            // SAFETY: the counts gave each band exactly as many slots as
-            // particles touch it, so every slot below starts[bands] is written.
-            unsafe { splats.set_len(starts[bands]) };
-            Ok(ChunkBands { splats, starts, largest_weight })
+        .map(|chunk| {
+            let mut part = ChunkBands::new(bands);
+            place(chunk * CHUNK..((chunk + 1) * CHUNK).min(n), &mut part)?;
+            Ok(part)
         })
         .collect();
     parts.into_iter().collect()
@@ -417,11 +407,11 @@ fn place_seen(
     see: impl Fn(usize) -> Seen,
     particles: Range<usize>,
     height: usize,
-    placed: &mut Vec<Placed>,
+    part: &mut ChunkBands,
 ) -> std::result::Result<(), usize> {
     for k in particles {
         match see(k) {
-            Seen::Shown(splat) => place(splat, height, placed),
+            Seen::Shown(splat) => place(splat, height, part),
             Seen::Hidden => {}
             Seen::Invalid => return Err(k),
         }
@@ -429,13 +419,13 @@ fn place_seen(
     Ok(())
 }
 
-/// Appends a shown particle with the bands its rows reach to `placed` (a
+/// Adds a shown particle to the bands its rows reach (a
 /// particle without pixel centres in reach still fills its own pixel; one
 /// whose rows miss the image is left out).
 #[inline(always)]
-fn place(splat: Splat, height: usize, placed: &mut Vec<Placed>) {
+fn place(splat: Splat, height: usize, part: &mut ChunkBands) {
     if let Some((j0, j1)) = rows_touched(splat[1], (2.0 * splat[2]).max(0.5), height) {
-        placed.push((splat, (j0 / BAND) as u32, (j1 / BAND) as u32));
+        part.push(splat, j0 / BAND, j1 / BAND);
     }
 }
 
@@ -493,11 +483,11 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
         }
     });
     drop(bands);
-    let kept: usize = parts.iter().map(|part| part.splats.capacity()).sum();
+    let kept: usize = parts.iter().flat_map(|part| &part.bands).map(Vec::capacity).sum();
     if let Ok(mut spare) = SPARE_SPLATS.lock() {
         spare.clear();
         if kept * std::mem::size_of::<Splat>() <= SPARE_BYTES {
-            spare.extend(parts.into_iter().map(|part| part.splats));
+            spare.extend(parts.into_iter().flat_map(|part| part.bands));
         }
     }
     image
@@ -520,8 +510,8 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
         0.0 => Seen::Hidden,
         weight => Seen::Shown([p.u[k], p.v[k], p.h[k], weight]),
     };
-    let parts = sort_into_bands(p.u.len(), height, |particles, placed| {
-        place_seen(see, particles, height, placed)
+    let parts = sort_into_bands(p.u.len(), height, |particles, part| {
+        place_seen(see, particles, height, part)
     })
     .expect("check has validated every particle");
     Ok(splatter_bands(parts, width, height))

@@ -5,7 +5,7 @@
 
 use std::ops::Range;
 
-use super::{place_seen, Camera, Placed, Scene};
+use super::{place_seen, Camera, ChunkBands, Scene};
 
 impl Camera {
     /// Places the shown particles of `particles` for splatter, in order
@@ -14,14 +14,14 @@ impl Camera {
         &self,
         scene: &Scene<'_>,
         particles: Range<usize>,
-        placed: &mut Vec<Placed>,
+        part: &mut ChunkBands,
     ) -> std::result::Result<(), usize> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has just been found to support AVX2.
-            return unsafe { self.place_avx2(scene, particles, placed) };
+            return unsafe { self.place_avx2(scene, particles, part) };
         }
-        place_seen(|k| self.see(scene, k, true), particles, self.height, placed)
+        place_seen(|k| self.see(scene, k, true), particles, self.height, part)
     }
 
     /// `place` four particles at a time. A group of four with an invalid
@@ -32,7 +32,7 @@ impl Camera {
         &self,
         scene: &Scene<'_>,
         particles: Range<usize>,
-        placed: &mut Vec<Placed>,
+        part: &mut ChunkBands,
     ) -> std::result::Result<(), usize> {
         use std::arch::x86_64::*;
         let c = _mm256_set1_pd;
@@ -61,7 +61,7 @@ impl Camera {
                 _mm256_cmp_pd::<_CMP_GT_OQ>(h, zero),
             ]);
             if _mm256_movemask_pd(valid) != 0b1111 {
-                place_seen(|j| self.see(scene, j, true), k..k + 4, self.height, placed)?;
+                place_seen(|j| self.see(scene, j, true), k..k + 4, self.height, part)?;
                 continue;
             }
             let offset: [__m256d; 3] =
@@ -112,11 +112,12 @@ impl Camera {
                 if shown >> lane & 1 == 1 && scene.selected.is_none_or(|mask| mask[k + lane]) {
                     // Rows in [0, height): exact conversions.
                     let bands = [first_row[lane], last_row[lane]].map(|row| row as u32 / BAND_U32);
-                    placed.push(([u[lane], v[lane], h[lane], weight[lane]], bands[0], bands[1]));
+                    let splat = [u[lane], v[lane], h[lane], weight[lane]];
+                    part.push(splat, bands[0] as usize, bands[1] as usize);
                 }
             }
         }
-        place_seen(|k| self.see(scene, k, true), groups_end..particles.end, self.height, placed)
+        place_seen(|k| self.see(scene, k, true), groups_end..particles.end, self.height, part)
     }
 }
 
@@ -127,6 +128,7 @@ const BAND_U32: u32 = super::BAND as u32;
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
+    use crate::render::BAND;
 
     /// Particles' arrays, as a `Scene` borrows them.
     struct Particles {
@@ -170,16 +172,24 @@ mod tests {
         let (camera, Particles { position, h, weight, selected }) = camera_and_particles(10_003);
         for selected in [None, Some(&selected[..])] {
             let scene = Scene { position: &position, h: &h, weight: &weight, selected };
-            let (mut vector, mut one_by_one) = (Vec::new(), Vec::new());
+            let bands = camera.height.div_ceil(BAND);
+            let (mut vector, mut one_by_one) = (ChunkBands::new(bands), ChunkBands::new(bands));
             // SAFETY: AVX2 was detected above.
             unsafe { camera.place_avx2(&scene, 0..position.len(), &mut vector) }.unwrap();
             let see = |k| camera.see(&scene, k, true);
             place_seen(see, 0..position.len(), camera.height, &mut one_by_one).unwrap();
-            assert!(vector.len() > 1000 && vector.len() < position.len() / 2);
-            let bits = |placed: &[Placed]| -> Vec<_> {
-                placed.iter().map(|(s, first, last)| (s.map(f64::to_bits), *first, *last)).collect()
+            let bits = |part: &ChunkBands| -> Vec<Vec<_>> {
+                (0..bands)
+                    .map(|b| part.band(b).iter().map(|s| s.map(f64::to_bits)).collect())
+                    .collect()
             };
-            assert_eq!(bits(&vector), bits(&one_by_one));
+            let (vector_bits, one_by_one_bits) = (bits(&vector), bits(&one_by_one));
+            let entries: usize = vector_bits.iter().map(Vec::len).sum();
+            assert!(
+                vector_bits.iter().all(|band| band.len() > 300) && entries < position.len() / 2
+            );
+            assert_eq!(vector.largest_weight.to_bits(), one_by_one.largest_weight.to_bits());
+            assert_eq!(vector_bits, one_by_one_bits);
         }
     }
 
@@ -194,11 +204,11 @@ mod tests {
         h[90] = f64::INFINITY;
         let scene = Scene { position: &position, h: &h, weight: &weight, selected: None };
         // SAFETY: AVX2 was detected above.
-        let result = unsafe { camera.place_avx2(&scene, 0..100, &mut Vec::new()) };
+        let result = unsafe { camera.place_avx2(&scene, 0..100, &mut ChunkBands::new(2)) };
         assert_eq!(result, Err(57));
-        let result = unsafe { camera.place_avx2(&scene, 58..100, &mut Vec::new()) };
+        let result = unsafe { camera.place_avx2(&scene, 58..100, &mut ChunkBands::new(2)) };
         assert_eq!(result, Err(62));
-        let result = unsafe { camera.place_avx2(&scene, 63..100, &mut Vec::new()) };
+        let result = unsafe { camera.place_avx2(&scene, 63..100, &mut ChunkBands::new(2)) };
         assert_eq!(result, Err(90));
     }
 }
