@@ -7,10 +7,74 @@
 //! bits.
 
 use super::rows;
-use super::{centres_within, ChunkBands, ProjectedKernel, BAND};
+use super::{ChunkBands, ProjectedKernel, BAND};
 
-/// A particle as the pixel loops read it: u, v, h (pixels) and its weight.
+/// A particle in the image: u, v, h (pixels) and its weight.
 pub(super) type Splat = [f64; 4];
+
+/// A shown particle as the pixel loops read it, with what does not depend on
+/// the band worked out once (`prepare`; four at a time in `project`): its
+/// pixel centres within 2h along each axis are columns `first_column` to
+/// `last_column` and rows `first_row` to `last_row` (for a particle
+/// normalised by the integral, only those in the image).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Prepared {
+    pub v: f64,
+    /// Its weight, or for a particle normalised by the integral, weight/(π h²).
+    pub weight: f64,
+    /// Pixel `first_column` against the particle, along the row (pixels).
+    pub du0: f32,
+    /// `per_q2` / h² (h in pixels), as `rows` takes it.
+    pub to_index: f32,
+    pub first_column: i32,
+    pub last_column: i32,
+    pub first_row: i32,
+    pub last_row: i32,
+    /// The column of the pixel holding it (0 for a particle normalised by the integral).
+    pub own_column: i32,
+    pub by_integral: bool,
+}
+
+/// The first and last pixel indices whose centres (index + ½) lie within
+/// `reach` of `centre`, as whole numbers.
+#[inline(always)]
+fn centres_within(centre: f64, reach: f64) -> (f64, f64) {
+    ((centre - reach - 0.5).ceil(), (centre + reach - 0.5).floor())
+}
+
+/// `splat` prepared for the pixel loops of a `width` × `height` image
+/// (`per_q2` of the kernel's table), or None for a particle normalised by
+/// the integral without pixel centres in the image. A camera's particles
+/// reach the image, so their pixel indices (or those of a particle
+/// normalised by the integral, clipped to the image) convert exactly, as
+/// the vector path in `project` needs; indices of pixels far beyond the
+/// image (given in pixels) saturate, and nothing is deposited there either.
+#[inline(always)]
+pub(super) fn prepare(splat: Splat, per_q2: f64, width: usize, height: usize) -> Option<Prepared> {
+    let [u, v, h, weight] = splat;
+    let reach = 2.0 * h;
+    let ((mut i0, mut i1), (mut j0, mut j1)) = (centres_within(u, reach), centres_within(v, reach));
+    let by_integral = h >= NORMALISED_BY_INTEGRAL_FROM_H;
+    if by_integral {
+        (i0, i1) = (i0.max(0.0), i1.min(width as f64 - 1.0));
+        (j0, j1) = (j0.max(0.0), j1.min(height as f64 - 1.0));
+        if i1 < i0 || j1 < j0 {
+            return None;
+        }
+    }
+    Some(Prepared {
+        v,
+        weight: if by_integral { weight / (std::f64::consts::PI * h * h) } else { weight },
+        du0: (i0 + 0.5 - u) as f32,
+        to_index: (per_q2 / (h * h)) as f32,
+        first_column: i0 as i32,
+        last_column: i1 as i32,
+        first_row: j0 as i32,
+        last_row: j1 as i32,
+        own_column: if by_integral { 0 } else { u.floor() as i32 },
+        by_integral,
+    })
+}
 
 /// Smoothing lengths (pixels) from which a particle's deposit is normalised
 /// by the kernel's integral π h² instead of the sum of its pixel weights:
@@ -18,7 +82,7 @@ pub(super) type Splat = [f64; 4];
 /// 1.8e-4 at any sub-pixel offset (the midpoint rule on a smooth kernel; at
 /// most 1.75e-4, near h = 2.3, and below 4e-5 from h = 3), so such a
 /// particle is deposited in one pass, without storing its weights.
-const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.0;
+pub(super) const NORMALISED_BY_INTEGRAL_FROM_H: f64 = 2.0;
 
 /// One band of rows, `first_row` onwards, of an image `width` wide.
 pub(super) struct Band<'a> {
@@ -56,8 +120,8 @@ macro_rules! pixel_loops {
             let mut scratch: Vec<f32> = Vec::new();
             let index = band.first_row as usize / BAND;
             for part in parts {
-                for splat in part.band(index) {
-                    add_particle(band, table, *splat, &mut scratch);
+                for particle in part.band(index) {
+                    add_particle(band, table, particle, &mut scratch);
                 }
             }
         }
@@ -74,43 +138,36 @@ macro_rules! pixel_loops {
         /// others go through `scratch`.
         $(#[target_feature(enable = $feature)])?
         #[inline]
-        fn add_particle(band: &mut Band, table: &ProjectedKernel, particle: Splat, scratch: &mut Vec<f32>) {
-            let [u, v, h, weight] = particle;
-            let weight = weight * band.weight_scale;
-            let reach = 2.0 * h;
-            let ((i0, i1), (j0, j1)) = (centres_within(u, reach), centres_within(v, reach));
-            let by_integral = h >= NORMALISED_BY_INTEGRAL_FROM_H;
-            // The normalising sum needs every pixel, the integral only the
-            // band's (a view zoomed into the disk has particles far larger
-            // than the image).
-            let ((i0, i1), (j0, j1)) = if by_integral {
-                let last_column = band.width as i64 - 1;
-                ((i0.max(0), i1.min(last_column)), (j0.max(band.first_row), j1.min(band.last_row - 1)))
-            } else {
-                ((i0, i1), (j0, j1))
-            };
-            if i1 < i0 || j1 < j0 {
-                if !by_integral {
-                    add_to_own_pixel(band, u, v, weight);
+        fn add_particle(band: &mut Band, table: &ProjectedKernel, particle: &Prepared, scratch: &mut Vec<f32>) {
+            let Prepared { v, du0, to_index, by_integral, .. } = *particle;
+            let weight = particle.weight * band.weight_scale;
+            let (i0, i1) = (i64::from(particle.first_column), i64::from(particle.last_column));
+            let (mut j0, mut j1) = (i64::from(particle.first_row), i64::from(particle.last_row));
+            if by_integral {
+                // The integral needs only the band's rows (a view zoomed into
+                // the disk has particles far larger than the image).
+                (j0, j1) = (j0.max(band.first_row), j1.min(band.last_row - 1));
+                if j1 < j0 {
+                    return;
                 }
+            } else if i1 < i0 || j1 < j0 {
+                add_to_own_pixel(band, particle, weight);
                 return;
             }
             let count = (i1 - i0 + 1) as usize;
             let (columns, row_count) = (rows::padded_length(count), (j1 - j0 + 1) as usize);
             let within_columns = i0 >= 0 && i0 + columns as i64 <= band.width as i64;
-            let (du0, to_index) = ((i0 as f64 + 0.5 - u) as f32, (table.per_q2 / (h * h)) as f32);
             if within_columns && !by_integral && columns == rows::LANES && row_count <= rows::SMALL_ROWS {
                 let small = rows::Small { du0, first_row: j0, first_column: i0 as usize, v, row_count, to_index };
                 if !$deposit_small(table, band, small, weight) {
-                    add_to_own_pixel(band, u, v, weight);
+                    add_to_own_pixel(band, particle, weight);
                 }
                 return;
             }
             let inside = within_columns && j0 >= band.first_row && j0 + row_count as i64 <= band.last_row;
-            let integral_scale = || (weight / (std::f64::consts::PI * h * h)) as f32;
             if by_integral && inside {
                 // Whole padded rows in the image: deposited as they are evaluated.
-                let (start, scale) = ((j0 - band.first_row) as usize * band.width + i0 as usize, integral_scale());
+                let (start, scale) = ((j0 - band.first_row) as usize * band.width + i0 as usize, weight as f32);
                 for r in 0..row_count {
                     let dv = rows::row_offset(j0 + r as i64, v);
                     let pixels = &mut band.rows[start + r * band.width..][..columns];
@@ -128,11 +185,11 @@ macro_rules! pixel_loops {
                 $along_row(table, row_values, du0, dv * dv, to_index, &mut sums);
             }
             let scale = if by_integral {
-                integral_scale()
+                weight as f32
             } else {
                 let total = rows::sum_of_lanes(sums);
                 if total <= 0.0 {
-                    add_to_own_pixel(band, u, v, weight);
+                    add_to_own_pixel(band, particle, weight);
                     return;
                 }
                 (weight / total) as f32
@@ -154,13 +211,13 @@ macro_rules! pixel_loops {
             }
         }
 
-        /// A particle at (u, v) without pixel centres within 2h: its whole
-        /// (scaled) weight to the pixel holding it.
+        /// A particle without pixel centres within 2h: its whole (scaled)
+        /// weight to the pixel holding it.
         $(#[target_feature(enable = $feature)])?
         #[inline]
-        fn add_to_own_pixel(band: &mut Band, u: f64, v: f64, weight: f64) {
-            let (row, first_column) = (v.floor() as i64, u.floor() as i64);
-            add_row(band, row, first_column, &[1.0], weight as f32);
+        fn add_to_own_pixel(band: &mut Band, particle: &Prepared, weight: f64) {
+            let (row, column) = (particle.v.floor() as i64, i64::from(particle.own_column));
+            add_row(band, row, column, &[1.0], weight as f32);
         }
 
         /// Adds `scale` × `values` to the pixels of `row` from `first_column`
@@ -221,7 +278,7 @@ mod tests {
         let (width, height) = (120, 130);
         let splats = particles(4000);
         let parts = sort_into_bands(splats.len(), height, |particles, part| {
-            place_seen(|k| Seen::Shown(splats[k]), particles, height, part)
+            place_seen(|k| Seen::Shown(splats[k]), particles, (width, height), part)
         })
         .unwrap();
         let table = ProjectedKernel::get();

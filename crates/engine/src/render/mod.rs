@@ -25,7 +25,7 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
-use bands::{Band, Splat};
+use bands::{prepare, Band, Prepared, Splat};
 
 use rayon::prelude::*;
 
@@ -321,18 +321,12 @@ fn check(p: &Projected<'_>, width: usize, height: usize) -> Result<()> {
     Ok(())
 }
 
-/// Pixel indices whose centres (index + ½) lie within `reach` of `centre`.
-#[inline(always)]
-pub(super) fn centres_within(centre: f64, reach: f64) -> (i64, i64) {
-    ((centre - reach - 0.5).ceil() as i64, (centre + reach - 0.5).floor() as i64)
-}
-
 /// Rows of the image each thread sums on its own.
 const BAND: usize = 64;
 
 /// The particles of one chunk (in order) that touch each band of rows.
-pub(super) struct ChunkBands {
-    bands: Vec<Vec<Splat>>,
+struct ChunkBands {
+    bands: Vec<Vec<Prepared>>,
     /// The largest |weight| among them (0 without any).
     largest_weight: f64,
 }
@@ -340,20 +334,20 @@ pub(super) struct ChunkBands {
 impl ChunkBands {
     /// No particles yet in any of `bands` bands.
     fn new(bands: usize) -> ChunkBands {
-        ChunkBands { bands: spare_splats(bands), largest_weight: 0.0 }
+        ChunkBands { bands: spare_bands(bands), largest_weight: 0.0 }
     }
 
     /// The chunk's particles touching band `band`, in particle order.
-    pub(super) fn band(&self, band: usize) -> &[Splat] {
+    fn band(&self, band: usize) -> &[Prepared] {
         &self.bands[band]
     }
 
     /// Adds a shown particle, whose rows reach bands `first` to `last`.
     #[inline(always)]
-    fn push(&mut self, splat: Splat, first: usize, last: usize) {
-        self.largest_weight = self.largest_weight.max(splat[3].abs());
+    fn push(&mut self, particle: Prepared, first: usize, last: usize) {
+        self.largest_weight = self.largest_weight.max(particle.weight.abs());
         for band in &mut self.bands[first..=last] {
-            band.push(splat);
+            band.push(particle);
         }
     }
 }
@@ -363,14 +357,14 @@ impl ChunkBands {
 /// taking fresh pages from the system, which costs about a tenth of a
 /// 500² image of 1e6 particles. At most `SPARE_BYTES` are kept, so that one
 /// image of a huge snapshot does not hold its memory afterwards.
-static SPARE_SPLATS: Mutex<Vec<Vec<Splat>>> = Mutex::new(Vec::new());
+static SPARE_BANDS: Mutex<Vec<Vec<Prepared>>> = Mutex::new(Vec::new());
 
-/// Most memory kept in `SPARE_SPLATS`: the sorted particles of a few million.
+/// Most memory kept in `SPARE_BANDS`: the sorted particles of a few million.
 const SPARE_BYTES: usize = 128 << 20;
 
 /// `count` empty vectors, with the capacities of those kept from an earlier image if any.
-fn spare_splats(count: usize) -> Vec<Vec<Splat>> {
-    let mut spare = SPARE_SPLATS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+fn spare_bands(count: usize) -> Vec<Vec<Prepared>> {
+    let mut spare = SPARE_BANDS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     (0..count)
         .map(|_| {
             let mut splats = spare.pop().unwrap_or_default();
@@ -402,16 +396,18 @@ fn sort_into_bands(
     parts.into_iter().collect()
 }
 
-/// Places the particles of a range as `see(k)` shows them (see `place`).
+/// Places the particles of a range as `see(k)` shows them in an image
+/// `width` × `height` (see `place`).
 fn place_seen(
     see: impl Fn(usize) -> Seen,
     particles: Range<usize>,
-    height: usize,
+    (width, height): (usize, usize),
     part: &mut ChunkBands,
 ) -> std::result::Result<(), usize> {
+    let per_q2 = ProjectedKernel::get().per_q2;
     for k in particles {
         match see(k) {
-            Seen::Shown(splat) => place(splat, height, part),
+            Seen::Shown(splat) => place(splat, per_q2, (width, height), part),
             Seen::Hidden => {}
             Seen::Invalid => return Err(k),
         }
@@ -419,13 +415,15 @@ fn place_seen(
     Ok(())
 }
 
-/// Adds a shown particle to the bands its rows reach (a
+/// Adds a shown particle, prepared, to the bands its rows reach (a
 /// particle without pixel centres in reach still fills its own pixel; one
 /// whose rows miss the image is left out).
 #[inline(always)]
-fn place(splat: Splat, height: usize, part: &mut ChunkBands) {
+fn place(splat: Splat, per_q2: f64, (width, height): (usize, usize), part: &mut ChunkBands) {
     if let Some((j0, j1)) = rows_touched(splat[1], (2.0 * splat[2]).max(0.5), height) {
-        part.push(splat, j0 / BAND, j1 / BAND);
+        if let Some(particle) = prepare(splat, per_q2, width, height) {
+            part.push(particle, j0 / BAND, j1 / BAND);
+        }
     }
 }
 
@@ -484,9 +482,9 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
     });
     drop(bands);
     let kept: usize = parts.iter().flat_map(|part| &part.bands).map(Vec::capacity).sum();
-    if let Ok(mut spare) = SPARE_SPLATS.lock() {
+    if let Ok(mut spare) = SPARE_BANDS.lock() {
         spare.clear();
-        if kept * std::mem::size_of::<Splat>() <= SPARE_BYTES {
+        if kept * std::mem::size_of::<Prepared>() <= SPARE_BYTES {
             spare.extend(parts.into_iter().flat_map(|part| part.bands));
         }
     }
@@ -511,7 +509,7 @@ pub fn splatter(p: &Projected<'_>, width: usize, height: usize) -> Result<Vec<f6
         weight => Seen::Shown([p.u[k], p.v[k], p.h[k], weight]),
     };
     let parts = sort_into_bands(p.u.len(), height, |particles, part| {
-        place_seen(see, particles, height, part)
+        place_seen(see, particles, (width, height), part)
     })
     .expect("check has validated every particle");
     Ok(splatter_bands(parts, width, height))

@@ -5,7 +5,8 @@
 
 use std::ops::Range;
 
-use super::{place_seen, Camera, ChunkBands, Scene};
+use super::bands::{Prepared, NORMALISED_BY_INTEGRAL_FROM_H};
+use super::{place_seen, Camera, ChunkBands, ProjectedKernel, Scene};
 
 impl Camera {
     /// Places the shown particles of `particles` for splatter, in order
@@ -21,7 +22,7 @@ impl Camera {
             // SAFETY: the processor has just been found to support AVX2.
             return unsafe { self.place_avx2(scene, particles, part) };
         }
-        place_seen(|k| self.see(scene, k, true), particles, self.height, part)
+        place_seen(|k| self.see(scene, k, true), particles, (self.width, self.height), part)
     }
 
     /// `place` four particles at a time. A group of four with an invalid
@@ -41,6 +42,7 @@ impl Camera {
         let (width, height) = (self.width as f64, self.height as f64);
         let rotation = self.rotation.map(|row| row.map(|x| c(x)));
         let centre = self.centre.map(|x| c(x));
+        let per_q2 = c(ProjectedKernel::get().per_q2);
         let finite = |a: __m256d| _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(a, a), zero);
         let all = |masks: &[__m256d]| masks.iter().fold(masks[0], |a, &b| _mm256_and_pd(a, b));
         let groups_end = particles.start + particles.len() / 4 * 4;
@@ -61,7 +63,12 @@ impl Camera {
                 _mm256_cmp_pd::<_CMP_GT_OQ>(h, zero),
             ]);
             if _mm256_movemask_pd(valid) != 0b1111 {
-                place_seen(|j| self.see(scene, j, true), k..k + 4, self.height, part)?;
+                place_seen(
+                    |j| self.see(scene, j, true),
+                    k..k + 4,
+                    (self.width, self.height),
+                    part,
+                )?;
                 continue;
             }
             let offset: [__m256d; 3] =
@@ -100,24 +107,84 @@ impl Camera {
             if shown == 0 {
                 continue;
             }
+            // As `bands::prepare`, four at a time.
+            let reach = _mm256_mul_pd(c(2.0), h);
+            let within = |centre: __m256d| {
+                let first = _mm256_sub_pd(_mm256_sub_pd(centre, reach), c(0.5));
+                let last = _mm256_sub_pd(_mm256_add_pd(centre, reach), c(0.5));
+                (_mm256_ceil_pd(first), _mm256_floor_pd(last))
+            };
+            let ((i0, i1), (j0, j1)) = (within(u), within(v));
+            let by_integral = _mm256_cmp_pd::<_CMP_GE_OQ>(h, c(NORMALISED_BY_INTEGRAL_FROM_H));
+            let clip =
+                |index: __m256d, clipped: __m256d| _mm256_blendv_pd(index, clipped, by_integral);
+            let i0 = clip(i0, _mm256_max_pd(i0, zero));
+            let i1 = clip(i1, _mm256_min_pd(i1, c(width - 1.0)));
+            let j0 = clip(j0, _mm256_max_pd(j0, zero));
+            let j1 = clip(j1, _mm256_min_pd(j1, c(height - 1.0)));
+            let empty = _mm256_or_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(i1, i0),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(j1, j0),
+            );
+            let shown = shown & !_mm256_movemask_pd(_mm256_and_pd(by_integral, empty));
+            if shown == 0 {
+                continue;
+            }
+            let area = _mm256_mul_pd(_mm256_mul_pd(c(std::f64::consts::PI), h), h);
+            let weight = clip(weight, _mm256_div_pd(weight, area));
+            let du0 = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(i0, c(0.5)), u));
+            let to_index = _mm256_cvtpd_ps(_mm256_div_pd(per_q2, _mm256_mul_pd(h, h)));
+            let own_column = _mm256_andnot_pd(by_integral, _mm256_floor_pd(u));
+            let indices = |a: __m256d| {
+                let mut values = [0i32; 4];
+                // SAFETY: `values` holds four values.
+                unsafe { _mm_storeu_si128(values.as_mut_ptr().cast(), _mm256_cvttpd_epi32(a)) };
+                values
+            };
+            let singles = |a: __m128| {
+                let mut values = [0.0f32; 4];
+                // SAFETY: `values` holds four values.
+                unsafe { _mm_storeu_ps(values.as_mut_ptr(), a) };
+                values
+            };
             let lanes = |a: __m256d| {
                 let mut values = [0.0; 4];
                 // SAFETY: `values` holds four values.
                 unsafe { _mm256_storeu_pd(values.as_mut_ptr(), a) };
                 values
             };
-            let (u, v, h, weight) = (lanes(u), lanes(v), lanes(h), lanes(weight));
-            let (first_row, last_row) = (lanes(first_row), lanes(last_row));
+            let (v, weight, first_row, last_row) =
+                (lanes(v), lanes(weight), lanes(first_row), lanes(last_row));
+            let (du0, to_index) = (singles(du0), singles(to_index));
+            let (i0, i1, j0, j1) = (indices(i0), indices(i1), indices(j0), indices(j1));
+            let own_column = indices(own_column);
+            let by_integral = _mm256_movemask_pd(by_integral);
             for lane in 0..4 {
                 if shown >> lane & 1 == 1 && scene.selected.is_none_or(|mask| mask[k + lane]) {
                     // Rows in [0, height): exact conversions.
                     let bands = [first_row[lane], last_row[lane]].map(|row| row as u32 / BAND_U32);
-                    let splat = [u[lane], v[lane], h[lane], weight[lane]];
-                    part.push(splat, bands[0] as usize, bands[1] as usize);
+                    let particle = Prepared {
+                        v: v[lane],
+                        weight: weight[lane],
+                        du0: du0[lane],
+                        to_index: to_index[lane],
+                        first_column: i0[lane],
+                        last_column: i1[lane],
+                        first_row: j0[lane],
+                        last_row: j1[lane],
+                        own_column: own_column[lane],
+                        by_integral: by_integral >> lane & 1 == 1,
+                    };
+                    part.push(particle, bands[0] as usize, bands[1] as usize);
                 }
             }
         }
-        place_seen(|k| self.see(scene, k, true), groups_end..particles.end, self.height, part)
+        place_seen(
+            |k| self.see(scene, k, true),
+            groups_end..particles.end,
+            (self.width, self.height),
+            part,
+        )
     }
 }
 
@@ -177,19 +244,22 @@ mod tests {
             // SAFETY: AVX2 was detected above.
             unsafe { camera.place_avx2(&scene, 0..position.len(), &mut vector) }.unwrap();
             let see = |k| camera.see(&scene, k, true);
-            place_seen(see, 0..position.len(), camera.height, &mut one_by_one).unwrap();
-            let bits = |part: &ChunkBands| -> Vec<Vec<_>> {
+            place_seen(see, 0..position.len(), (camera.width, camera.height), &mut one_by_one)
+                .unwrap();
+            // Debug writes each float as its shortest round trip: the same
+            // text is the same bits.
+            let printed = |part: &ChunkBands| -> Vec<Vec<_>> {
                 (0..bands)
-                    .map(|b| part.band(b).iter().map(|s| s.map(f64::to_bits)).collect())
+                    .map(|b| part.band(b).iter().map(|p| format!("{p:?}")).collect())
                     .collect()
             };
-            let (vector_bits, one_by_one_bits) = (bits(&vector), bits(&one_by_one));
-            let entries: usize = vector_bits.iter().map(Vec::len).sum();
-            assert!(
-                vector_bits.iter().all(|band| band.len() > 300) && entries < position.len() / 2
-            );
+            let entries: Vec<_> = (0..bands).flat_map(|b| vector.band(b)).collect();
+            let by_integral = entries.iter().filter(|p| p.by_integral).count();
+            assert!((0..bands).all(|b| vector.band(b).len() > 300));
+            assert!(entries.len() < position.len() / 2 && by_integral > 100);
+            assert!(entries.len() - by_integral > 500);
             assert_eq!(vector.largest_weight.to_bits(), one_by_one.largest_weight.to_bits());
-            assert_eq!(vector_bits, one_by_one_bits);
+            assert_eq!(printed(&vector), printed(&one_by_one));
         }
     }
 
