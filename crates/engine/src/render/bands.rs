@@ -168,6 +168,7 @@ macro_rules! pixel_loops {
             if by_integral && inside {
                 // Whole padded rows in the image: deposited as they are evaluated.
                 let (start, scale) = ((j0 - band.first_row) as usize * band.width + i0 as usize, weight as f32);
+                let columns = rows::half_padded_length(count);
                 for r in 0..row_count {
                     let dv = rows::row_offset(j0 + r as i64, v);
                     let pixels = &mut band.rows[start + r * band.width..][..columns];

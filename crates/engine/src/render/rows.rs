@@ -20,6 +20,17 @@ pub(super) fn padded_length(count: usize) -> usize {
     count.next_multiple_of(LANES)
 }
 
+/// Half of `LANES`: the vector path's last pixels of a row deposited as
+/// evaluated.
+pub(super) const HALF_LANES: usize = LANES / 2;
+
+/// The length a row of `count` pixels is evaluated over where it is
+/// deposited as evaluated (no sum over lanes needs whole vectors).
+#[inline(always)]
+pub(super) fn half_padded_length(count: usize) -> usize {
+    count.next_multiple_of(HALF_LANES)
+}
+
 /// The last index of the q² table, where the kernel is 0.
 const LAST_INDEX: f32 = (Q2_POINTS - 1) as f32;
 
@@ -43,7 +54,7 @@ pub(super) fn along_row_any(
     }
 }
 
-/// Adds `scale` × the kernel at the pixels of `pixels` (a `padded_length`;
+/// Adds `scale` × the kernel at the pixels of `pixels` (a `half_padded_length`;
 /// pixel k as in `along_row_any`), in the same operations as `along_row_any`
 /// followed by the deposit.
 #[inline(always)]
@@ -61,7 +72,8 @@ pub(super) fn add_along_row_any(
     }
 }
 
-/// `add_along_row_any` eight pixels at a time.
+/// `add_along_row_any` eight pixels at a time (and four at the end of a row
+/// of a `half_padded_length`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -74,7 +86,9 @@ pub(super) fn add_along_row_avx2(
     scale: f32,
 ) {
     use std::arch::x86_64::*;
-    for (k, chunk) in pixels.chunks_exact_mut(LANES).enumerate() {
+    let first = pixels.len() / LANES * LANES;
+    let mut chunks = pixels.chunks_exact_mut(LANES);
+    for (k, chunk) in chunks.by_ref().enumerate() {
         let w = kernel_at_lanes(table, du0, (k * LANES) as f32, dv2, to_index);
         // SAFETY: `chunk` holds eight values.
         unsafe {
@@ -85,6 +99,44 @@ pub(super) fn add_along_row_avx2(
             _mm256_storeu_ps(chunk.as_mut_ptr(), sum);
         }
     }
+    let tail = chunks.into_remainder();
+    if !tail.is_empty() {
+        debug_assert_eq!(tail.len(), HALF_LANES);
+        let w = kernel_at_half_lanes(table, du0, first as f32, dv2, to_index);
+        // SAFETY: `tail` holds four values.
+        unsafe {
+            let sum = _mm_add_ps(_mm_loadu_ps(tail.as_ptr()), _mm_mul_ps(_mm_set1_ps(scale), w));
+            _mm_storeu_ps(tail.as_mut_ptr(), sum);
+        }
+    }
+}
+
+/// `kernel_at_lanes` for the first four of its pixels, in the same
+/// operations.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn kernel_at_half_lanes(
+    table: &ProjectedKernel,
+    du0: f32,
+    first: f32,
+    dv2: f32,
+    to_index: f32,
+) -> std::arch::x86_64::__m128 {
+    use std::arch::x86_64::*;
+    let pairs = table.by_q2.as_ptr() as *const i64;
+    let c = _mm_set1_ps;
+    let du = _mm_add_ps(c(du0), _mm_add_ps(c(first), _mm_set_ps(3.0, 2.0, 1.0, 0.0)));
+    let q2 = _mm_add_ps(_mm_mul_ps(du, du), c(dv2));
+    let x = _mm_min_ps(_mm_mul_ps(q2, c(to_index)), c(LAST_INDEX));
+    let i = _mm_cvttps_epi32(x);
+    let t = _mm_sub_ps(x, _mm_cvtepi32_ps(i));
+    // SAFETY: 0 ≤ i ≤ LAST_INDEX < Q2_POINTS, the table's length in pairs.
+    let pairs = _mm256_castsi256_ps(unsafe { _mm256_i32gather_epi64::<8>(pairs, i) });
+    let (low, high) = (_mm256_castps256_ps128(pairs), _mm256_extractf128_ps::<1>(pairs));
+    let value = _mm_shuffle_ps::<0b10_00_10_00>(low, high);
+    let step = _mm_shuffle_ps::<0b11_01_11_01>(low, high);
+    _mm_add_ps(value, _mm_mul_ps(t, step))
 }
 
 /// The kernel at eight consecutive pixels of a row: pixel k (0 to 7) lies
