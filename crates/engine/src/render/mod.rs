@@ -457,6 +457,8 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
     let table = ProjectedKernel::get();
     let largest_weight = parts.iter().map(|part| part.largest_weight).fold(0.0, f64::max);
     let weight_scale = power_of_two_near_inverse(largest_weight);
+    // A power of two too: multiplying by it is dividing by the scale.
+    let unscale = 1.0 / weight_scale;
     let mut image = vec![0.0; width * height];
     let bands: Vec<Mutex<&mut [f64]>> = image.chunks_mut(BAND * width).map(Mutex::new).collect();
     // The bands with the most particles first, each taken by the next free
@@ -476,7 +478,7 @@ fn splatter_bands(parts: Vec<ChunkBands>, width: usize, height: usize) -> Vec<f6
             let mut band = Band { rows: &mut rows, width, first_row, last_row, weight_scale };
             band.add_particles(table, &parts);
             for (pixel, sum) in pixels.iter_mut().zip(rows) {
-                *pixel = f64::from(sum) / weight_scale;
+                *pixel = f64::from(sum) * unscale;
             }
         }
     });

@@ -323,10 +323,7 @@ pub(super) fn deposit_small_avx2(
         *row = kernel_at_lanes(table, small.du0, 0.0, dv2[r], small.to_index);
         sum = _mm256_add_ps(sum, *row);
     }
-    let mut sums = [0.0f32; LANES];
-    // SAFETY: `sums` holds eight values.
-    unsafe { _mm256_storeu_ps(sums.as_mut_ptr(), sum) };
-    let total = sum_of_lanes(sums);
+    let total = sum_of_lanes_avx2(sum);
     if total <= 0.0 {
         return false;
     }
@@ -349,4 +346,17 @@ pub(super) fn deposit_small_avx2(
 pub(super) fn sum_of_lanes(lanes: [f32; LANES]) -> f64 {
     let pairs: [f64; 4] = std::array::from_fn(|k| f64::from(lanes[k]) + f64::from(lanes[k + 4]));
     (pairs[0] + pairs[1]) + (pairs[2] + pairs[3])
+}
+
+/// `sum_of_lanes` of the lanes of a vector, with the same operations.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn sum_of_lanes_avx2(lanes: std::arch::x86_64::__m256) -> f64 {
+    use std::arch::x86_64::*;
+    let low = _mm256_cvtps_pd(_mm256_castps256_ps128(lanes));
+    let high = _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(lanes));
+    let pairs = _mm256_add_pd(low, high);
+    let halves = _mm_hadd_pd(_mm256_castpd256_pd128(pairs), _mm256_extractf128_pd::<1>(pairs));
+    _mm_cvtsd_f64(_mm_add_sd(halves, _mm_unpackhi_pd(halves, halves)))
 }
