@@ -108,11 +108,11 @@ impl Band<'_> {
 }
 
 /// The pixel loops, with the kernel evaluated along rows by `$along_row`
-/// (values kept), `$add_along_row` (deposited as evaluated) and
+/// (values kept), `$add_rows` (deposited as evaluated) and
 /// `$deposit_small` (a small particle in registers), compiled with the
 /// target features listed.
 macro_rules! pixel_loops {
-    ($along_row:path, $add_along_row:path, $deposit_small:path $(, $feature:literal)?) => {
+    ($along_row:path, $add_rows:path, $deposit_small:path $(, $feature:literal)?) => {
         use super::*;
 
         $(#[target_feature(enable = $feature)])?
@@ -167,13 +167,15 @@ macro_rules! pixel_loops {
             let inside = within_columns && j0 >= band.first_row && j0 + row_count as i64 <= band.last_row;
             if by_integral && inside {
                 // Whole padded rows in the image: deposited as they are evaluated.
-                let (start, scale) = ((j0 - band.first_row) as usize * band.width + i0 as usize, weight as f32);
-                let columns = rows::half_padded_length(count);
-                for r in 0..row_count {
+                let start = (j0 - band.first_row) as usize * band.width + i0 as usize;
+                let mut dv2 = [0.0; BAND];
+                for (r, dv2) in dv2[..row_count].iter_mut().enumerate() {
                     let dv = rows::row_offset(j0 + r as i64, v);
-                    let pixels = &mut band.rows[start + r * band.width..][..columns];
-                    $add_along_row(table, pixels, du0, dv * dv, to_index, scale);
+                    *dv2 = dv * dv;
                 }
+                let columns = rows::half_padded_length(count);
+                let (pixels, dv2) = (&mut band.rows[start..], &dv2[..row_count]);
+                $add_rows(table, pixels, band.width, columns, dv2, du0, to_index, weight as f32);
                 return;
             }
             if scratch.len() < columns * row_count {
@@ -246,12 +248,12 @@ macro_rules! pixel_loops {
 }
 
 mod any {
-    pixel_loops!(rows::along_row_any, rows::add_along_row_any, rows::deposit_small_any);
+    pixel_loops!(rows::along_row_any, rows::add_rows_any, rows::deposit_small_any);
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    pixel_loops!(rows::along_row_avx2, rows::add_along_row_avx2, rows::deposit_small_avx2, "avx2");
+    pixel_loops!(rows::along_row_avx2, rows::add_rows_avx2, rows::deposit_small_avx2, "avx2");
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]

@@ -54,80 +54,105 @@ pub(super) fn along_row_any(
     }
 }
 
-/// Adds `scale` × the kernel at the pixels of `pixels` (a `half_padded_length`;
-/// pixel k as in `along_row_any`), in the same operations as `along_row_any`
-/// followed by the deposit.
+/// Adds `scale` × the kernel at a particle's pixels: `dv2.len()` rows of
+/// `columns` (a `half_padded_length`) pixels, row r's starting at
+/// `pixels[r × width]`, its pixel k lying du0 + k pixels across from the
+/// particle and √dv2[r] along the column; in the same operations as
+/// `along_row_any` followed by the deposit.
 #[inline(always)]
-pub(super) fn add_along_row_any(
+#[allow(clippy::too_many_arguments)]
+pub(super) fn add_rows_any(
     table: &ProjectedKernel,
     pixels: &mut [f32],
+    width: usize,
+    columns: usize,
+    dv2: &[f32],
     du0: f32,
-    dv2: f32,
     to_index: f32,
     scale: f32,
 ) {
-    for (k, pixel) in pixels.iter_mut().enumerate() {
-        let du = du0 + k as f32;
-        *pixel += scale * table.at_index((du * du + dv2) * to_index);
+    for (r, &dv2) in dv2.iter().enumerate() {
+        for (k, pixel) in pixels[r * width..][..columns].iter_mut().enumerate() {
+            let du = du0 + k as f32;
+            *pixel += scale * table.at_index((du * du + dv2) * to_index);
+        }
     }
 }
 
-/// `add_along_row_any` eight pixels at a time (and four at the end of a row
-/// of a `half_padded_length`).
+/// `add_rows_any` eight pixels at a time (and four at the end of a row), one
+/// column of such groups after another: du² is the same down a column.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub(super) fn add_along_row_avx2(
+#[allow(clippy::too_many_arguments)]
+pub(super) fn add_rows_avx2(
     table: &ProjectedKernel,
     pixels: &mut [f32],
+    width: usize,
+    columns: usize,
+    dv2: &[f32],
     du0: f32,
-    dv2: f32,
     to_index: f32,
     scale: f32,
 ) {
     use std::arch::x86_64::*;
-    let first = pixels.len() / LANES * LANES;
-    let mut chunks = pixels.chunks_exact_mut(LANES);
-    for (k, chunk) in chunks.by_ref().enumerate() {
-        let w = kernel_at_lanes(table, du0, (k * LANES) as f32, dv2, to_index);
-        // SAFETY: `chunk` holds eight values.
-        unsafe {
-            let sum = _mm256_add_ps(
-                _mm256_loadu_ps(chunk.as_ptr()),
-                _mm256_mul_ps(_mm256_set1_ps(scale), w),
-            );
-            _mm256_storeu_ps(chunk.as_mut_ptr(), sum);
+    let whole = columns / LANES * LANES;
+    for first in (0..whole).step_by(LANES) {
+        let du2 = du2_at_lanes(du0, first as f32);
+        for (r, &dv2) in dv2.iter().enumerate() {
+            let w = kernel_at_q2_lanes(table, du2, dv2, to_index);
+            let group = &mut pixels[r * width + first..][..LANES];
+            // SAFETY: `group` holds eight values.
+            unsafe {
+                let sum = _mm256_add_ps(
+                    _mm256_loadu_ps(group.as_ptr()),
+                    _mm256_mul_ps(_mm256_set1_ps(scale), w),
+                );
+                _mm256_storeu_ps(group.as_mut_ptr(), sum);
+            }
         }
     }
-    let tail = chunks.into_remainder();
-    if !tail.is_empty() {
-        debug_assert_eq!(tail.len(), HALF_LANES);
-        let w = kernel_at_half_lanes(table, du0, first as f32, dv2, to_index);
-        // SAFETY: `tail` holds four values.
-        unsafe {
-            let sum = _mm_add_ps(_mm_loadu_ps(tail.as_ptr()), _mm_mul_ps(_mm_set1_ps(scale), w));
-            _mm_storeu_ps(tail.as_mut_ptr(), sum);
+    if whole < columns {
+        debug_assert_eq!(columns - whole, HALF_LANES);
+        let du2 = du2_at_half_lanes(du0, whole as f32);
+        for (r, &dv2) in dv2.iter().enumerate() {
+            let w = kernel_at_q2_half_lanes(table, du2, dv2, to_index);
+            let group = &mut pixels[r * width + whole..][..HALF_LANES];
+            // SAFETY: `group` holds four values.
+            unsafe {
+                let sum =
+                    _mm_add_ps(_mm_loadu_ps(group.as_ptr()), _mm_mul_ps(_mm_set1_ps(scale), w));
+                _mm_storeu_ps(group.as_mut_ptr(), sum);
+            }
         }
     }
 }
 
-/// `kernel_at_lanes` for the first four of its pixels, in the same
-/// operations.
+/// du² of the first four pixels of `du2_at_lanes`, in the same operations.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn kernel_at_half_lanes(
+fn du2_at_half_lanes(du0: f32, first: f32) -> std::arch::x86_64::__m128 {
+    use std::arch::x86_64::*;
+    let lanes = _mm_set_ps(3.0, 2.0, 1.0, 0.0);
+    let du = _mm_add_ps(_mm_set1_ps(du0), _mm_add_ps(_mm_set1_ps(first), lanes));
+    _mm_mul_ps(du, du)
+}
+
+/// `kernel_at_q2_lanes` for four pixels, in the same operations.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn kernel_at_q2_half_lanes(
     table: &ProjectedKernel,
-    du0: f32,
-    first: f32,
+    du2: std::arch::x86_64::__m128,
     dv2: f32,
     to_index: f32,
 ) -> std::arch::x86_64::__m128 {
     use std::arch::x86_64::*;
     let pairs = table.by_q2.as_ptr() as *const i64;
     let c = _mm_set1_ps;
-    let du = _mm_add_ps(c(du0), _mm_add_ps(c(first), _mm_set_ps(3.0, 2.0, 1.0, 0.0)));
-    let q2 = _mm_add_ps(_mm_mul_ps(du, du), c(dv2));
+    let q2 = _mm_add_ps(du2, c(dv2));
     let x = _mm_min_ps(_mm_mul_ps(q2, c(to_index)), c(LAST_INDEX));
     let i = _mm_cvttps_epi32(x);
     let t = _mm_sub_ps(x, _mm_cvtepi32_ps(i));
@@ -151,15 +176,37 @@ fn kernel_at_lanes(
     dv2: f32,
     to_index: f32,
 ) -> std::arch::x86_64::__m256 {
+    kernel_at_q2_lanes(table, du2_at_lanes(du0, first), dv2, to_index)
+}
+
+/// du² of the eight pixels of `kernel_at_lanes`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn du2_at_lanes(du0: f32, first: f32) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let lanes = _mm256_set_ps(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0);
+    let du = _mm256_add_ps(_mm256_set1_ps(du0), _mm256_add_ps(_mm256_set1_ps(first), lanes));
+    _mm256_mul_ps(du, du)
+}
+
+/// The kernel at eight pixels of du² `du2` and dv² `dv2`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn kernel_at_q2_lanes(
+    table: &ProjectedKernel,
+    du2: std::arch::x86_64::__m256,
+    dv2: f32,
+    to_index: f32,
+) -> std::arch::x86_64::__m256 {
     use std::arch::x86_64::*;
     let pairs = table.by_q2.as_ptr() as *const i64;
     let c = _mm256_set1_ps;
-    let lanes = _mm256_set_ps(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0);
     // Lanes 0, 1, 4, 5 then 2, 3, 6, 7: after the two gathers of (value,
     // step) pairs, unpacking within 128-bit halves restores lanes 0 to 7.
     let halves = _mm256_set_epi32(7, 6, 3, 2, 5, 4, 1, 0);
-    let du = _mm256_add_ps(c(du0), _mm256_add_ps(c(first), lanes));
-    let q2 = _mm256_add_ps(_mm256_mul_ps(du, du), c(dv2));
+    let q2 = _mm256_add_ps(du2, c(dv2));
     let x = _mm256_min_ps(_mm256_mul_ps(q2, c(to_index)), c(LAST_INDEX));
     let i = _mm256_cvttps_epi32(x);
     let t = _mm256_sub_ps(x, _mm256_cvtepi32_ps(i));
@@ -318,9 +365,9 @@ pub(super) fn deposit_small_avx2(
     use std::arch::x86_64::*;
     let mut values = [_mm256_setzero_ps(); SMALL_ROWS];
     let mut sum = _mm256_setzero_ps();
-    let dv2 = small.dv2_avx2();
+    let (du2, dv2) = (du2_at_lanes(small.du0, 0.0), small.dv2_avx2());
     for (r, row) in values[..small.row_count].iter_mut().enumerate() {
-        *row = kernel_at_lanes(table, small.du0, 0.0, dv2[r], small.to_index);
+        *row = kernel_at_q2_lanes(table, du2, dv2[r], small.to_index);
         sum = _mm256_add_ps(sum, *row);
     }
     let total = sum_of_lanes_avx2(sum);
