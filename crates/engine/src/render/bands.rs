@@ -18,6 +18,7 @@ pub(super) type Splat = [f64; 4];
 /// `last_column` and rows `first_row` to `last_row` (for a particle
 /// normalised by the integral, only those in the image).
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
 pub(super) struct Prepared {
     pub v: f64,
     /// Its weight, or for a particle normalised by the integral, weight/(π h²).
@@ -34,6 +35,20 @@ pub(super) struct Prepared {
     pub own_column: i32,
     pub by_integral: bool,
 }
+
+/// `Prepared` as three 16-byte words, as `project` writes it: v and
+/// weight; du0, to_index, first and last column; first and last row, own
+/// column and by_integral (the 32-bit 0 or 1 whose first byte is the bool).
+#[cfg(target_arch = "x86_64")]
+const _: () = {
+    use std::mem::{align_of, offset_of, size_of};
+    assert!(size_of::<Prepared>() == 48 && align_of::<Prepared>() == 16);
+    assert!(offset_of!(Prepared, weight) == 8 && offset_of!(Prepared, du0) == 16);
+    assert!(offset_of!(Prepared, to_index) == 20 && offset_of!(Prepared, first_column) == 24);
+    assert!(offset_of!(Prepared, last_column) == 28 && offset_of!(Prepared, first_row) == 32);
+    assert!(offset_of!(Prepared, last_row) == 36 && offset_of!(Prepared, own_column) == 40);
+    assert!(offset_of!(Prepared, by_integral) == 44);
+};
 
 /// The first and last pixel indices whose centres (index + ½) lie within
 /// `reach` of `centre`, as whole numbers.

@@ -350,6 +350,39 @@ impl ChunkBands {
             band.push(particle);
         }
     }
+
+    /// `push` of a particle given as the three words of its layout (see
+    /// `bands::Prepared`), of weight `weight`, stored past the cache: the
+    /// pixel loops read it only once every chunk is sorted, and each line
+    /// read first for ownership would only cost memory bandwidth.
+    ///
+    /// # Safety
+    /// The words must hold a `Prepared`, in its layout; the caller fences
+    /// these stores (`_mm_sfence`) before other threads read the bands.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn push_words(
+        &mut self,
+        words: [std::arch::x86_64::__m128i; 3],
+        weight: f64,
+        first: usize,
+        last: usize,
+    ) {
+        use std::arch::x86_64::_mm_stream_si128;
+        self.largest_weight = self.largest_weight.max(weight.abs());
+        for band in &mut self.bands[first..=last] {
+            band.reserve(1);
+            // SAFETY: `reserve` left room for one more; `Prepared`'s
+            // alignment of 16 aligns every slot for the stores.
+            unsafe {
+                let slot = band.as_mut_ptr().add(band.len()).cast::<std::arch::x86_64::__m128i>();
+                for (k, word) in words.into_iter().enumerate() {
+                    _mm_stream_si128(slot.add(k), word);
+                }
+                band.set_len(band.len() + 1);
+            }
+        }
+    }
 }
 
 /// The sorted particles' memory, kept from one image to the next: a view

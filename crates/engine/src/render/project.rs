@@ -5,7 +5,7 @@
 
 use std::ops::Range;
 
-use super::bands::{Prepared, NORMALISED_BY_INTEGRAL_FROM_H};
+use super::bands::NORMALISED_BY_INTEGRAL_FROM_H;
 use super::{place_seen, Camera, ChunkBands, ProjectedKernel, Scene};
 
 impl Camera {
@@ -135,57 +135,68 @@ impl Camera {
             let du0 = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(i0, c(0.5)), u));
             let to_index = _mm256_cvtpd_ps(_mm256_div_pd(per_q2, _mm256_mul_pd(h, h)));
             let own_column = _mm256_andnot_pd(by_integral, _mm256_floor_pd(u));
-            let indices = |a: __m256d| {
-                let mut values = [0i32; 4];
-                // SAFETY: `values` holds four values.
-                unsafe { _mm_storeu_si128(values.as_mut_ptr().cast(), _mm256_cvttpd_epi32(a)) };
-                values
-            };
-            let singles = |a: __m128| {
-                let mut values = [0.0f32; 4];
-                // SAFETY: `values` holds four values.
-                unsafe { _mm_storeu_ps(values.as_mut_ptr(), a) };
-                values
-            };
-            let lanes = |a: __m256d| {
+            let flag = _mm256_and_pd(by_integral, c(1.0));
+            // Each lane's `Prepared`, as its three 16-byte words.
+            let integers = |a: __m256d| _mm_castsi128_ps(_mm256_cvttpd_epi32(a));
+            let singles = transpose([du0, to_index, integers(i0), integers(i1)]);
+            let indices =
+                transpose([integers(j0), integers(j1), integers(own_column), integers(flag)]);
+            let (even, odd) = (_mm256_unpacklo_pd(v, weight), _mm256_unpackhi_pd(v, weight));
+            let doubles = [
+                _mm256_castpd256_pd128(even),
+                _mm256_castpd256_pd128(odd),
+                _mm256_extractf128_pd::<1>(even),
+                _mm256_extractf128_pd::<1>(odd),
+            ];
+            let rows = |a: __m256d| {
                 let mut values = [0.0; 4];
                 // SAFETY: `values` holds four values.
                 unsafe { _mm256_storeu_pd(values.as_mut_ptr(), a) };
                 values
             };
-            let (v, weight, first_row, last_row) =
-                (lanes(v), lanes(weight), lanes(first_row), lanes(last_row));
-            let (du0, to_index) = (singles(du0), singles(to_index));
-            let (i0, i1, j0, j1) = (indices(i0), indices(i1), indices(j0), indices(j1));
-            let own_column = indices(own_column);
-            let by_integral = _mm256_movemask_pd(by_integral);
+            let (first_row, last_row) = (rows(first_row), rows(last_row));
             for lane in 0..4 {
                 if shown >> lane & 1 == 1 && scene.selected.is_none_or(|mask| mask[k + lane]) {
                     // Rows in [0, height): exact conversions.
                     let bands = [first_row[lane], last_row[lane]].map(|row| row as u32 / BAND_U32);
-                    let particle = Prepared {
-                        v: v[lane],
-                        weight: weight[lane],
-                        du0: du0[lane],
-                        to_index: to_index[lane],
-                        first_column: i0[lane],
-                        last_column: i1[lane],
-                        first_row: j0[lane],
-                        last_row: j1[lane],
-                        own_column: own_column[lane],
-                        by_integral: by_integral >> lane & 1 == 1,
-                    };
-                    part.push(particle, bands[0] as usize, bands[1] as usize);
+                    let words = [
+                        _mm_castpd_si128(doubles[lane]),
+                        _mm_castps_si128(singles[lane]),
+                        _mm_castps_si128(indices[lane]),
+                    ];
+                    let weight = _mm_cvtsd_f64(_mm_unpackhi_pd(doubles[lane], doubles[lane]));
+                    // SAFETY: the words hold a `Prepared` in its layout, as checked in `bands`.
+                    unsafe { part.push_words(words, weight, bands[0] as usize, bands[1] as usize) };
                 }
             }
         }
-        place_seen(
+        let placed = place_seen(
             |k| self.see(scene, k, true),
             groups_end..particles.end,
             (self.width, self.height),
             part,
-        )
+        );
+        // The words stored past the cache are seen by the threads that sum the bands.
+        _mm_sfence();
+        placed
     }
+}
+
+/// The four vectors of four 32-bit values each, transposed: lane k of the
+/// result holds lane k of each, in order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn transpose([a, b, c, d]: [std::arch::x86_64::__m128; 4]) -> [std::arch::x86_64::__m128; 4] {
+    use std::arch::x86_64::*;
+    let (ab_low, cd_low) = (_mm_unpacklo_ps(a, b), _mm_unpacklo_ps(c, d));
+    let (ab_high, cd_high) = (_mm_unpackhi_ps(a, b), _mm_unpackhi_ps(c, d));
+    [
+        _mm_movelh_ps(ab_low, cd_low),
+        _mm_movehl_ps(cd_low, ab_low),
+        _mm_movelh_ps(ab_high, cd_high),
+        _mm_movehl_ps(cd_high, ab_high),
+    ]
 }
 
 /// `BAND` as the band index arithmetic above uses it (in u32: a row converts
