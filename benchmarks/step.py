@@ -12,6 +12,8 @@ global-step code would do every sub-step), from which the speed-up the block
 steps give over a global step at the deepest occupied rung follows. For
 scale, the issue quotes Phantom (2 threads, sinks) at 5e4 updates/s and 107
 yr per wall hour on the 1e5 disk; those figures are quoted, not measured here.
+``--eta`` sets the acceleration criterion's η (SPEC §6's 0.1 by default;
+Phantom's C_force is 0.25), to show what that choice costs.
 """
 
 from __future__ import annotations
@@ -27,10 +29,13 @@ PHANTOM_UPDATES_PER_S = 5e4
 PHANTOM_YEARS_PER_HOUR = 107.0
 
 
-def measure(n: int, steps: int, threads: int) -> None:
+def measure(n: int, steps: int, threads: int, eta: float | None) -> None:
     snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=n, seed=1)
     with tempfile.TemporaryDirectory() as run_dir:
-        config = SimulationConfig.model_validate({"output": {"run_dir": run_dir}})
+        numerics = {} if eta is None else {"eta": eta}
+        config = SimulationConfig.model_validate(
+            {"output": {"run_dir": run_dir}, "numerics": numerics}
+        )
         start = time.perf_counter()
         sim = Simulation(snap, config, threads=threads)
         full_evaluation = time.perf_counter() - start
@@ -44,7 +49,10 @@ def measure(n: int, steps: int, threads: int) -> None:
     parts["bookkeeping"] = table["bookkeeping_s"].sum() / wall
     years_per_hour = summary.simulated_years / wall * 3600.0
     global_step_wall = full_evaluation * 2**deepest * steps
-    print(f"N = {n}: {steps} base steps in {wall:.1f} s ({table['sub_steps'].sum()} sub-steps)")
+    print(
+        f"N = {n}, η = {config.numerics.eta}: {steps} base steps in {wall:.1f} s "
+        f"({table['sub_steps'].sum()} sub-steps)"
+    )
     occupied = {c.removeprefix("n_rung_"): int(v) for c, v in rungs.items() if v > 0}
     print(f"  particles per rung at the end: {occupied}")
     print(
@@ -68,9 +76,15 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[100_000])
     parser.add_argument("--steps", type=int, default=1, help="base steps per size")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--eta",
+        type=float,
+        default=None,
+        help="acceleration criterion η (default SPEC §6's 0.1; Phantom's C_force is 0.25)",
+    )
     args = parser.parse_args()
     for n in args.sizes:
-        measure(n, args.steps, args.threads)
+        measure(n, args.steps, args.threads, args.eta)
 
 
 if __name__ == "__main__":
