@@ -400,9 +400,9 @@ fn spare_bands(count: usize) -> Vec<Vec<Prepared>> {
     let mut spare = SPARE_BANDS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     (0..count)
         .map(|_| {
-            let mut splats = spare.pop().unwrap_or_default();
-            splats.clear();
-            splats
+            let mut band = spare.pop().unwrap_or_default();
+            band.clear();
+            band
         })
         .collect()
 }

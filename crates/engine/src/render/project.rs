@@ -1,7 +1,8 @@
-//! The camera's projection of splatter's particles onto the image, four
-//! particles at a time on x86-64 processors with AVX2 and one at a time
-//! elsewhere (`Camera::see`). Both perform the same operations in the same
-//! order, so they show the same particles with the same bits.
+//! The camera's projection of splatter's particles onto the image and their
+//! preparation for the pixel loops, four particles at a time on x86-64
+//! processors with AVX2 and one at a time elsewhere (`Camera::see`, then
+//! `bands::prepare`). Both perform the same operations in the same order,
+//! so they show and prepare the same particles with the same bits.
 
 use std::ops::Range;
 
