@@ -42,6 +42,11 @@ fn multi_binomial(k: [usize; 3], j: [usize; 3]) -> f64 {
     binomial(k[0], j[0]) * binomial(k[1], j[1]) * binomial(k[2], j[2])
 }
 
+/// k! = k_x! k_y! k_z! for a multi-index.
+fn factorial(k: [usize; 3]) -> f64 {
+    k.iter().map(|&n| (1..=n).product::<usize>() as f64).product()
+}
+
 fn leq(j: [usize; 3], k: [usize; 3]) -> bool {
     j[0] <= k[0] && j[1] <= k[1] && j[2] <= k[2]
 }
@@ -129,12 +134,38 @@ fn main() {
     }
     writeln!(w, "    a\n}}").unwrap();
 
-    // Moment-to-local: Λ_l −= Σ_k C(k + l, l) a_{k+l} M_k, |k| + |l| ≤ ORDER, |k| ≠ 1.
+    // 1/k! of every multi-index: moments are kept divided by it.
+    let inverse_factorials: Vec<String> =
+        e.iter().map(|k| format!("{:?}", 1.0 / factorial(*k))).collect();
+    writeln!(w, "/// 1/k! of every multi-index k.").unwrap();
     writeln!(
         w,
-        "#[inline(always)]\nfn translate<T: Real>(local: &mut [T; N_MOMENTS], a: &[T; N_MOMENTS], m: &[T; N_MOMENTS]) {{"
+        "pub const INVERSE_FACTORIAL: [f64; N_MOMENTS] = [{}];",
+        inverse_factorials.join(", ")
     )
     .unwrap();
+
+    // Moment-to-local, scaled: l! Λ_l −= Σ_k (k + l)! a_{k+l} M_k/k!, |k| + |l| ≤ ORDER,
+    // |k| ≠ 1; with the derivatives (k + l)! a_{k+l} formed once per cell, one
+    // product per term.
+    writeln!(
+        w,
+        "#[inline(always)]\nfn translate<T: Real>(scaled_local: &mut [T; N_MOMENTS], a: &[T; N_MOMENTS], m: &[T; N_MOMENTS]) {{"
+    )
+    .unwrap();
+    let derivatives: Vec<String> = e
+        .iter()
+        .enumerate()
+        .map(|(p, k)| {
+            let f = factorial(*k);
+            if f == 1.0 {
+                format!("a[{p}]")
+            } else {
+                format!("T::splat({f:?}) * a[{p}]")
+            }
+        })
+        .collect();
+    writeln!(w, "    let d = [{}];", derivatives.join(", ")).unwrap();
     for (l, lk) in e.iter().enumerate() {
         let mut terms = Vec::new();
         for (k, kk) in e.iter().enumerate() {
@@ -142,14 +173,15 @@ fn main() {
                 continue;
             }
             let total = [lk[0] + kk[0], lk[1] + kk[1], lk[2] + kk[2]];
-            let c = multi_binomial(total, *lk);
-            terms.push(format!("T::splat({c:?}) * a[{}] * m[{k}]", index_of(&e, total)));
+            terms.push(format!("d[{}] * m[{k}]", index_of(&e, total)));
         }
-        writeln!(w, "    local[{l}] = local[{l}] - ({});", typed_sum(&terms)).unwrap();
+        writeln!(w, "    scaled_local[{l}] = scaled_local[{l}] - ({});", typed_sum(&terms))
+            .unwrap();
     }
     writeln!(w, "}}").unwrap();
 
-    // Moment shift (M2M): out_k += Σ_{j ≤ k} C(k, j) d^{k−j} M_j.
+    // Moment shift (M2M) of moments divided by k!: out_k += Σ_{j ≤ k} d^{k−j}/(k−j)! M_j/j!,
+    // `d` holding the scaled powers d^n/n!.
     writeln!(
         w,
         "#[inline(always)]\nfn shift_moments(out: &mut [f64; N_MOMENTS], d: &[f64; N_MOMENTS], m: &[f64; N_MOMENTS]) {{"
@@ -160,10 +192,7 @@ fn main() {
             .iter()
             .enumerate()
             .filter(|(_, jj)| leq(**jj, *kk))
-            .map(|(j, jj)| {
-                let c = multi_binomial(*kk, *jj);
-                format!("{c:?} * d[{}] * m[{j}]", index_of(&e, minus(*kk, *jj)))
-            })
+            .map(|(j, jj)| format!("d[{}] * m[{j}]", index_of(&e, minus(*kk, *jj))))
             .collect();
         writeln!(w, "    out[{k}] += {};", sum(&terms)).unwrap();
     }

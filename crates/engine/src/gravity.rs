@@ -218,17 +218,16 @@ impl Sources {
         };
         let own = group.start as usize..group.end as usize;
         for &(start, end) in ranges {
-            for j in start as usize..end as usize {
-                if own.contains(&j) {
-                    out.own_entry[j - own.start] = Some(out.x.len());
-                }
-                let p = frame.position(j);
-                out.x.push(p[0]);
-                out.y.push(p[1]);
-                out.z.push(p[2]);
-                out.mass.push(tree.mass[j]);
-                out.softening.push(tree.softening[j]);
+            let (start, end) = (start as usize, end as usize);
+            let first = out.x.len();
+            for j in own.start.max(start)..own.end.min(end) {
+                out.own_entry[j - own.start] = Some(first + j - start);
             }
+            out.x.extend((start..end).map(|j| frame.position(j)[0]));
+            out.y.extend((start..end).map(|j| frame.position(j)[1]));
+            out.z.extend((start..end).map(|j| frame.position(j)[2]));
+            out.mass.extend_from_slice(&tree.mass[start..end]);
+            out.softening.extend_from_slice(&tree.softening[start..end]);
         }
         out
     }
