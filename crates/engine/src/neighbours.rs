@@ -199,6 +199,92 @@ fn for_leaves_within_reach(
     }
 }
 
+/// Particles gathered near a group (see `near_leaf`), side by side for a
+/// vector scan: slots, positions (AU) and the square of each one's reach.
+#[derive(Default)]
+pub struct Gathered {
+    pub slots: Vec<u32>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+    pub reach2: Vec<f64>,
+}
+
+impl Gathered {
+    /// Refills with `slots`, where `frame` puts them, each with reach `reach(slot)`.
+    pub fn fill<F: Frame>(&mut self, frame: &F, reach: impl Fn(usize) -> f64) {
+        let slots = &self.slots;
+        for (axis, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+            column.clear();
+            column.extend(slots.iter().map(|&b| frame.position(b as usize)[axis]));
+        }
+        self.reach2.clear();
+        self.reach2.extend(slots.iter().map(|&b| reach(b as usize).powi(2)));
+    }
+
+    /// Those closer to `x` than `radius` or their own reach, with their
+    /// squared distances, in the gathered order, into `out`: the test of
+    /// `within_either_reach`, the same bits (max(a, b)² = max(a², b²) for
+    /// a, b ≥ 0, rounding being monotonic).
+    pub fn within_either_reach(&self, x: [f64; 3], radius: f64, out: &mut Vec<(u32, f64)>) {
+        out.clear();
+        let radius2 = radius * radius;
+        #[cfg(target_arch = "x86_64")]
+        let scanned = if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has just been found to support AVX.
+            unsafe { self.within_either_reach_avx(x, radius2, out) }
+        } else {
+            0
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let scanned = 0;
+        for j in scanned..self.slots.len() {
+            let d2 = distance2(x, [self.x[j], self.y[j], self.z[j]]);
+            if d2 < radius2.max(self.reach2[j]) {
+                out.push((self.slots[j], d2));
+            }
+        }
+    }
+
+    /// The scan four at a time; returns how many entries it covered.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn within_either_reach_avx(
+        &self,
+        x: [f64; 3],
+        radius2: f64,
+        out: &mut Vec<(u32, f64)>,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let whole = self.slots.len() / 4 * 4;
+        let (x0, x1, x2) = (_mm256_set1_pd(x[0]), _mm256_set1_pd(x[1]), _mm256_set1_pd(x[2]));
+        let radius2 = _mm256_set1_pd(radius2);
+        let mut d2 = [0.0; 4];
+        for j in (0..whole).step_by(4) {
+            // SAFETY: j + 4 <= whole <= the length of every column.
+            let column = |c: &[f64]| unsafe { _mm256_loadu_pd(c.as_ptr().add(j)) };
+            let dx = _mm256_sub_pd(x0, column(&self.x));
+            let dy = _mm256_sub_pd(x1, column(&self.y));
+            let dz = _mm256_sub_pd(x2, column(&self.z));
+            let squared = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                _mm256_mul_pd(dz, dz),
+            );
+            let limit = _mm256_max_pd(radius2, column(&self.reach2));
+            let mut inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ));
+            if inside != 0 {
+                _mm256_storeu_pd(d2.as_mut_ptr(), squared);
+                while inside != 0 {
+                    let lane = inside.trailing_zeros() as usize;
+                    out.push((self.slots[j + lane], d2[lane]));
+                    inside &= inside - 1;
+                }
+            }
+        }
+        whole
+    }
+}
+
 /// The particles of every leaf that may hold one closer to some particle of
 /// leaf `leaf` than `own_reach` or than its own `scale` × 2h (`reach_max`
 /// bounds 2h within each node), in slot order: a superset, for a group of

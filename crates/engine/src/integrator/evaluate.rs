@@ -15,7 +15,7 @@ use super::{Motion, System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{distance2, kth_neighbour_distance_near, mutual_ball, near_leaf};
+use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, near_leaf, Gathered};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -31,10 +31,7 @@ const SEARCH_RADIUS_PER_H: f64 = 2.2;
 /// the pick of those within reach of one particle of the leaf.
 #[derive(Default)]
 struct LeafSearch {
-    slots: Vec<u32>,
-    positions: Vec<[f64; 3]>,
-    /// `scale` × 2h of each.
-    reach: Vec<f64>,
+    gathered: Gathered,
     near: Vec<(u32, f64)>,
     distances: Vec<f64>,
 }
@@ -51,24 +48,8 @@ impl LeafSearch {
         smoothing: &[f64],
         reach_max: &[f64],
     ) {
-        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.slots);
-        self.positions.clear();
-        self.positions.extend(self.slots.iter().map(|&b| frame.position(b as usize)));
-        self.reach.clear();
-        self.reach.extend(self.slots.iter().map(|&b| scale * 2.0 * smoothing[b as usize]));
-    }
-
-    /// Those gathered closer to `x` than `radius` or their own reach, with
-    /// their squared distances, in slot order, into `near`: what
-    /// `within_either_reach` finds for a particle of the leaf at `x`.
-    fn collect_near(&mut self, x: [f64; 3], radius: f64) {
-        self.near.clear();
-        for ((&b, &position), &reach) in self.slots.iter().zip(&self.positions).zip(&self.reach) {
-            let (r, d2) = (radius.max(reach), distance2(x, position));
-            if d2 < r * r {
-                self.near.push((b, d2));
-            }
-        }
+        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.gathered.slots);
+        self.gathered.fill(frame, |b| scale * 2.0 * smoothing[b]);
     }
 
     /// h of slot `s` of the leaf (half the distance to its k-th nearest
@@ -80,14 +61,14 @@ impl LeafSearch {
         s: usize,
         radius: f64,
         k: usize,
-    ) -> (f64, Option<Vec<u32>>) {
-        self.collect_near(frame.position(s), radius);
+    ) -> (f64, Option<Vec<(u32, f64)>>) {
+        self.gathered.within_either_reach(frame.position(s), radius, &mut self.near);
         self.distances.clear();
         let inside = self.near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
         self.distances.extend(inside.map(|&(_, d2)| d2));
         if radius > 0.0 && self.distances.len() >= k {
             let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
-            (0.5 * kth.sqrt(), Some(self.near.iter().map(|&(b, _)| b).collect()))
+            (0.5 * kth.sqrt(), Some(self.near.clone()))
         } else {
             (0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances), None)
         }
@@ -220,7 +201,7 @@ impl System {
         let groups: Vec<&[u32]> = gas
             .chunk_by(|&a, &b| tree.leaf_of_slot[a as usize] == tree.leaf_of_slot[b as usize])
             .collect();
-        let found: Vec<(f64, Option<Vec<u32>>)> = with_frame!(self, t, fitted, frame => groups
+        let found: Vec<(f64, Option<Vec<(u32, f64)>>)> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
             .map_init(LeafSearch::default, |search, group| {
                 let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
@@ -255,14 +236,14 @@ impl System {
             .zip(gas)
             .map_init(Vec::new, |near, ((_, candidates), &s)| {
                 let s = s as usize;
-                let x = frame.position(s);
                 match candidates {
-                    Some(mut list) if complete => {
-                        list.retain(|&b| {
+                    Some(list) if complete => {
+                        let mut within = Vec::with_capacity(list.len());
+                        within.extend(list.into_iter().filter_map(|(b, d2)| {
                             let reach = 2.0 * h[s].max(h[b as usize]);
-                            distance2(x, frame.position(b as usize)) < reach * reach
-                        });
-                        list
+                            (d2 < reach * reach).then_some(b)
+                        }));
+                        within
                     }
                     _ => {
                         mutual_ball(frame, s, h, reach_max, near);
