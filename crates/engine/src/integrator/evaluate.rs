@@ -127,6 +127,61 @@ impl<F: Frame> GasView for Predicted<'_, F> {
     }
 }
 
+/// Positions and velocities of the gas at the time of a sub-step, written
+/// for the particles the SPH sums will read (slot order; the others hold
+/// whatever an earlier sub-step left). `stamp[s] == current` marks those
+/// written for the present one.
+#[derive(Default)]
+pub(super) struct Prediction {
+    position: Vec<[f64; 3]>,
+    velocity: Vec<[f64; 3]>,
+    stamp: Vec<u32>,
+    current: u32,
+}
+
+impl Prediction {
+    /// Starts a sub-step of `n` gas particles: nothing is marked written.
+    fn begin(&mut self, n: usize) {
+        if self.stamp.len() != n || self.current == u32::MAX {
+            *self = Prediction {
+                position: vec![[0.0; 3]; n],
+                velocity: vec![[0.0; 3]; n],
+                stamp: vec![0; n],
+                current: 0,
+            };
+        }
+        self.current += 1;
+    }
+}
+
+/// The gas as `Predicted` puts it, read from where `predict_neighbourhood`
+/// wrote it: a particle is predicted once per sub-step, not once per pair.
+struct Prepared<'a> {
+    position: &'a [[f64; 3]],
+    velocity: &'a [[f64; 3]],
+    mass: &'a [f64],
+    h: &'a [f64],
+}
+
+impl GasView for Prepared<'_> {
+    #[inline]
+    fn position(&self, s: usize) -> [f64; 3] {
+        self.position[s]
+    }
+    #[inline]
+    fn velocity(&self, s: usize) -> [f64; 3] {
+        self.velocity[s]
+    }
+    #[inline]
+    fn mass(&self, s: usize) -> f64 {
+        self.mass[s]
+    }
+    #[inline]
+    fn h(&self, s: usize) -> f64 {
+        self.h[s]
+    }
+}
+
 /// Results of the density phase for one active particle.
 struct DensityRow {
     rho: f64,
@@ -147,6 +202,36 @@ impl System {
         Predicted { frame, gas: &self.gas, h: &self.gas_fields.h, half_step, time: t }
     }
 
+    /// The view of the SPH sums, once `predict_neighbourhood` has run.
+    fn prepared(&self) -> Prepared<'_> {
+        let p = &self.prediction;
+        Prepared {
+            position: &p.position,
+            velocity: &p.velocity,
+            mass: &self.gas.mass,
+            h: &self.gas_fields.h,
+        }
+    }
+
+    /// Predicts, at `t`, every particle on the neighbour lists (which hold
+    /// the listed particles themselves) into `prediction`.
+    fn predict_neighbourhood(&mut self, t: f64, fitted: bool, neighbours: &[Vec<u32>]) {
+        let mut p = std::mem::take(&mut self.prediction);
+        p.begin(self.gas.len());
+        with_frame!(self, t, fitted, frame => {
+            let view = self.predicted(frame, t);
+            for &b in neighbours.iter().flatten() {
+                let b = b as usize;
+                if p.stamp[b] != p.current {
+                    p.stamp[b] = p.current;
+                    p.position[b] = view.position(b);
+                    p.velocity[b] = view.velocity(b);
+                }
+            }
+        });
+        self.prediction = p;
+    }
+
     /// Evaluates forces (and, for gas, h, density and the thermal state) of
     /// the given gas slots and bodies at time `t` of the base step; `fitted`
     /// when the tree was built at `t`.
@@ -164,7 +249,10 @@ impl System {
             self.marks.mark(&self.tree, gas);
             self.profile.tree_s += start.elapsed().as_secs_f64();
             let neighbours = self.neighbour_phase(t, gas, fitted);
-            self.density_phase(t, gas, fitted, &body_positions, &neighbours);
+            let start = Instant::now();
+            self.predict_neighbourhood(t, fitted, &neighbours);
+            self.profile.hydro_s += start.elapsed().as_secs_f64();
+            self.density_phase(t, gas, &body_positions, &neighbours);
             self.force_phase(t, gas, fitted, &body_positions, &neighbours);
             self.neighbours = neighbours;
         }
@@ -262,7 +350,6 @@ impl System {
         &mut self,
         t: f64,
         gas: &[u32],
-        fitted: bool,
         body_positions: &[[f64; 3]],
         neighbours: &[Vec<u32>],
     ) {
@@ -270,37 +357,36 @@ impl System {
         let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
         let physics = &self.physics;
         let adiabatic = physics.eos.is_adiabatic();
-        let rows: Vec<DensityRow> = with_frame!(self, t, fitted, frame => {
-            let view = self.predicted(frame, t);
-            gas.par_iter()
-                .zip(neighbours)
-                .map(|(&s, list)| {
-                    let s = s as usize;
-                    let [rho, div_v, curl_v] = density_at(&view, s, list);
-                    let x = frame.position(s);
-                    let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
-                    let thermal = if adiabatic {
-                        let since_middle = t
-                            - self.gas.kick_time[s]
-                            - 0.5 * rung_step(self.numerics.base_step, self.gas.rung[s]);
-                        (self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * since_middle).max(0.0)
-                    } else {
-                        self.gas_fields.thermal[s]
-                    };
-                    let state = physics.eos.state(relative, rho, thermal, physics.kelvin_per_c2);
-                    let h = self.gas_fields.h[s];
-                    DensityRow {
-                        rho,
-                        div_v,
-                        curl_v,
-                        pressure: state.pressure,
-                        sound_speed: state.sound_speed,
-                        temperature: state.temperature,
-                        balsara: balsara_factor(&physics.sph, div_v, curl_v, state.sound_speed, h),
-                    }
-                })
-                .collect()
-        });
+        let view = self.prepared();
+        let rows: Vec<DensityRow> = gas
+            .par_iter()
+            .zip(neighbours)
+            .map(|(&s, list)| {
+                let s = s as usize;
+                let [rho, div_v, curl_v] = density_at(&view, s, list);
+                let x = view.position(s);
+                let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+                let thermal = if adiabatic {
+                    let since_middle = t
+                        - self.gas.kick_time[s]
+                        - 0.5 * rung_step(self.numerics.base_step, self.gas.rung[s]);
+                    (self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * since_middle).max(0.0)
+                } else {
+                    self.gas_fields.thermal[s]
+                };
+                let state = physics.eos.state(relative, rho, thermal, physics.kelvin_per_c2);
+                let h = self.gas_fields.h[s];
+                DensityRow {
+                    rho,
+                    div_v,
+                    curl_v,
+                    pressure: state.pressure,
+                    sound_speed: state.sound_speed,
+                    temperature: state.temperature,
+                    balsara: balsara_factor(&physics.sph, div_v, curl_v, state.sound_speed, h),
+                }
+            })
+            .collect();
         let f = &mut self.gas_fields;
         for (&s, row) in gas.iter().zip(rows) {
             let s = s as usize;
@@ -364,10 +450,14 @@ impl System {
             let marks = &self.marks;
             with_frame!(self, t, fitted, frame => field_on_targets(frame, theta, Some(marks), &mut tree_field));
         }
-        let pulls: Vec<([f64; 3], f64)> = with_frame!(self, t, fitted, frame => gas
+        let position = &self.prediction.position;
+        let pulls: Vec<([f64; 3], f64)> = gas
             .par_iter()
-            .map(|&s| self.pull_of_bodies(frame.position(s as usize), self.gas.softening[s as usize], body_positions))
-            .collect());
+            .map(|&s| {
+                let s = s as usize;
+                self.pull_of_bodies(position[s], self.gas.softening[s], body_positions)
+            })
+            .collect();
         self.profile.gravity_s += start.elapsed().as_secs_f64();
         let start = Instant::now();
         let adiabatic = self.physics.eos.is_adiabatic();
@@ -379,13 +469,12 @@ impl System {
             balsara: &f.balsara,
         };
         let sph = &self.physics.sph;
-        let rows: Vec<([f64; 3], f64, f64)> = with_frame!(self, t, fitted, frame => {
-            let view = self.predicted(frame, t);
-            gas.par_iter()
-                .zip(neighbours)
-                .map(|(&s, list)| force_on(&view, s as usize, list, state, sph, adiabatic))
-                .collect()
-        });
+        let view = self.prepared();
+        let rows: Vec<([f64; 3], f64, f64)> = gas
+            .par_iter()
+            .zip(neighbours)
+            .map(|(&s, list)| force_on(&view, s as usize, list, state, sph, adiabatic))
+            .collect();
         for (k, &s) in gas.iter().enumerate() {
             let s = s as usize;
             let (hydro_acc, du_dt, mu_max) = rows[k];

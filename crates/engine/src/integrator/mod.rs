@@ -203,6 +203,7 @@ pub struct System {
     gravity_out: Vec<([f64; 3], f64)>,
     /// Neighbour lists of the gas evaluated last, in the order it was given.
     neighbours: Vec<Vec<u32>>,
+    prediction: evaluate::Prediction,
 }
 
 impl System {
@@ -341,6 +342,7 @@ impl System {
             by_rung,
             gravity_out: Vec::new(),
             neighbours: Vec::new(),
+            prediction: evaluate::Prediction::default(),
         })
     }
 
