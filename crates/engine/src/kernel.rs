@@ -32,17 +32,18 @@ impl SphKernel {
     pub fn value_and_slope(&self, r: f64) -> (f64, f64) {
         let q = r * self.inv_h;
         let slope_norm = self.norm * self.inv_h;
-        if q < 1.0 {
-            (
-                self.norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q),
-                slope_norm * (-3.0 * q + 2.25 * q * q),
-            )
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            (self.norm * 0.25 * t * t * t, slope_norm * (-0.75 * t * t))
-        } else {
-            (0.0, 0.0)
-        }
+        // Both pieces are evaluated and one picked: within a neighbour sum q
+        // falls on either side of 1 at random, and a branch would be
+        // mispredicted on every other pair.
+        let inner = (
+            self.norm * (1.0 - 1.5 * q * q + 0.75 * q * q * q),
+            slope_norm * (-3.0 * q + 2.25 * q * q),
+        );
+        let t = 2.0 - q;
+        let outer = (self.norm * 0.25 * t * t * t, slope_norm * (-0.75 * t * t));
+        let (w, slope) = if q < 1.0 { inner } else { outer };
+        let inside = q < 2.0;
+        (if inside { w } else { 0.0 }, if inside { slope } else { 0.0 })
     }
 }
 
