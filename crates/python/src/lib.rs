@@ -19,6 +19,12 @@ use std::sync::{Arc, Mutex};
 
 use error::{to_py_err, InvalidArgumentError, NumericalError};
 
+/// The engine allocates many short-lived buffers per sub-step (neighbour
+/// lists, tree-walk lists) from several threads at once: mimalloc's
+/// per-thread heaps serve those faster than the system allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Views an (N, 3) C-contiguous float64 array as N vectors without copying.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; 3]]> {
     let shape = array.shape();
