@@ -27,6 +27,9 @@ use crate::tree::{Drifted, Fitted, Frame};
 /// in the usual sub-step).
 const SEARCH_RADIUS_PER_H: f64 = 2.2;
 
+/// Candidates for a neighbour list: slots and squared distances.
+type Candidates = Vec<(u32, f64)>;
+
 /// The particles near one leaf (`near_leaf`), where the frame puts them, and
 /// the pick of those within reach of one particle of the leaf.
 #[derive(Default)]
@@ -61,7 +64,7 @@ impl LeafSearch {
         s: usize,
         radius: f64,
         k: usize,
-    ) -> (f64, Option<Vec<(u32, f64)>>) {
+    ) -> (f64, Option<Candidates>) {
         self.gathered.within_either_reach(frame.position(s), radius, &mut self.near);
         self.distances.clear();
         let inside = self.near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
@@ -289,7 +292,7 @@ impl System {
         let groups: Vec<&[u32]> = gas
             .chunk_by(|&a, &b| tree.leaf_of_slot[a as usize] == tree.leaf_of_slot[b as usize])
             .collect();
-        let found: Vec<(f64, Option<Vec<(u32, f64)>>)> = with_frame!(self, t, fitted, frame => groups
+        let found: Vec<(f64, Option<Candidates>)> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
             .map_init(LeafSearch::default, |search, group| {
                 let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
