@@ -2,9 +2,10 @@
 
 Run by hand (``.venv/bin/python benchmarks/gravity.py``; pytreegrav from
 ``pip install pytreegrav``). For N = 1e4, 1e5, 1e6 on the disk of SPEC §10
-(disk self-gravity only, no star), with every code warmed up first, prints
-the time and the relative acceleration errors of protodisk's tree, of
-direct summation, and of pytreegrav's quadrupole tree at the same θ, and
+(disk self-gravity only, no star), with every code warmed up first and
+each tree timed as the best of ``--repeats`` calls, prints the time and
+the relative acceleration errors of protodisk's tree, of direct
+summation, and of pytreegrav's quadrupole tree at the same θ, and
 the ratios of times measured in the same run. pytreegrav also runs at the
 smaller θ of ``--pytreegrav-thetas``, for a comparison at equal accuracy
 (the two codes define θ differently). The reference is direct summation up
@@ -26,10 +27,14 @@ from protodisk.gravity import relative_errors
 from protodisk.gravity import standard_disk_point_masses as standard_disk
 
 
-def timed(function, *args, **kwargs):
-    start = time.perf_counter()
-    result = function(*args, **kwargs)
-    return result, time.perf_counter() - start
+def timed(function, *args, repeats: int = 1, **kwargs):
+    """The result of the last call and the shortest wall time of `repeats` calls."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function(*args, **kwargs)
+        best = min(best, time.perf_counter() - start)
+    return result, best
 
 
 def main() -> None:
@@ -38,6 +43,12 @@ def main() -> None:
     parser.add_argument("--theta", type=float, default=0.7)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--pytreegrav-thetas", type=float, nargs="*", default=[0.5, 0.4])
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="tree timings are the best of this many calls (the machine's speed drifts)",
+    )
     args = parser.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", str(args.threads))
     try:
@@ -76,7 +87,13 @@ def main() -> None:
             label = "tree θ=0.2 (reference)"
         print(f"{n:>9} {label:<22} {direct_s:>9.3f} {'-':>11} {'-':>9}")
         (acc, _), tree_s = timed(
-            gravity.accelerations, pos, mass, softening, theta=args.theta, threads=args.threads
+            gravity.accelerations,
+            pos,
+            mass,
+            softening,
+            theta=args.theta,
+            threads=args.threads,
+            repeats=args.repeats,
         )
         errors = relative_errors(acc, reference)
         print(
@@ -94,6 +111,7 @@ def main() -> None:
                 quadrupole=True,
                 parallel=True,
                 method="tree",
+                repeats=args.repeats,
             )
             ptg_errors = relative_errors(ptg, reference)
             print(
@@ -111,6 +129,7 @@ def main() -> None:
                     quadrupole=True,
                     parallel=True,
                     method="tree",
+                    repeats=args.repeats,
                 )
                 ptg_errors = relative_errors(ptg, reference)
                 label = f"pytreegrav θ={theta}"
@@ -125,7 +144,9 @@ def main() -> None:
     first = None
     for n in args.sizes:
         pos, mass, softening = uniform_ball(n)
-        _, ball_s = timed(gravity.accelerations, pos, mass, softening, threads=args.threads)
+        _, ball_s = timed(
+            gravity.accelerations, pos, mass, softening, threads=args.threads, repeats=args.repeats
+        )
         per_particle = ball_s / n
         first = first or (n, per_particle)
         log_growth = np.log(n) / np.log(first[0])
