@@ -203,11 +203,12 @@ fn for_leaves_within_reach(
 /// vector scan: slots, positions (AU) and the square of each one's reach.
 #[derive(Default)]
 pub struct Gathered {
+    /// The slots gathered (`near_leaf` writes them), then `fill`.
     pub slots: Vec<u32>,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub z: Vec<f64>,
-    pub reach2: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    reach2: Vec<f64>,
 }
 
 impl Gathered {

@@ -4,7 +4,7 @@ mod common;
 
 use common::SplitMix;
 use engine::eos::Eos;
-use engine::neighbours::{near_leaf, within_either_reach};
+use engine::neighbours::{near_leaf, within_either_reach, Gathered};
 use engine::particles::PointMasses;
 use engine::sph::{hydro, Gas, SphParams};
 use engine::tree::{Fitted, Tree, DEFAULT_BUCKET_SIZE};
@@ -69,13 +69,15 @@ fn searches_find_everyone_within_either_reach() {
     let h: Vec<f64> = tree.order.iter().map(|&i| h[i as usize]).collect();
     let reach_max = tree.max_per_node(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
     let (frame, scale) = (Fitted(&tree), 1.1);
-    let (mut pool, mut found) = (Vec::new(), Vec::new());
+    let (mut gathered, mut found, mut picked) = (Gathered::default(), Vec::new(), Vec::new());
     for &leaf in &tree.leaves {
         let node = &tree.nodes[leaf as usize];
         let slots = node.start as usize..node.end as usize;
         let own = |s: usize| 2.2 * h[s];
         let leaf_reach = slots.clone().map(own).fold(0.0, f64::max);
-        near_leaf(&frame, leaf as usize, leaf_reach, scale, &reach_max, &mut pool);
+        near_leaf(&frame, leaf as usize, leaf_reach, scale, &reach_max, &mut gathered.slots);
+        gathered.fill(&frame, |b| scale * 2.0 * h[b]);
+        let pool = gathered.slots.clone();
         for s in slots {
             let x = tree.position[s];
             let expected: Vec<u32> = (0..tree.len())
@@ -90,6 +92,8 @@ fn searches_find_everyone_within_either_reach() {
             let by_particle: Vec<u32> = found.iter().map(|&(b, _)| b).collect();
             assert_eq!(by_particle, expected, "slot {s}");
             assert!(expected.iter().all(|b| pool.binary_search(b).is_ok()), "slot {s}");
+            gathered.within_either_reach(x, own(s), &mut picked);
+            assert_eq!(picked, found, "slot {s}: the leaf's pick, distances and all");
         }
     }
 }

@@ -216,14 +216,20 @@ impl System {
         }
     }
 
-    /// Predicts, at `t`, every particle on the neighbour lists (which hold
-    /// the listed particles themselves) into `prediction`.
-    fn predict_neighbourhood(&mut self, t: f64, fitted: bool, neighbours: &[Vec<u32>]) {
+    /// Predicts, at `t`, the active gas `gas` and every particle on its
+    /// neighbour lists into `prediction`.
+    fn predict_neighbourhood(
+        &mut self,
+        t: f64,
+        gas: &[u32],
+        fitted: bool,
+        neighbours: &[Vec<u32>],
+    ) {
         let mut p = std::mem::take(&mut self.prediction);
         p.begin(self.gas.len());
         with_frame!(self, t, fitted, frame => {
             let view = self.predicted(frame, t);
-            for &b in neighbours.iter().flatten() {
+            for &b in gas.iter().chain(neighbours.iter().flatten()) {
                 let b = b as usize;
                 if p.stamp[b] != p.current {
                     p.stamp[b] = p.current;
@@ -253,7 +259,7 @@ impl System {
             self.profile.tree_s += start.elapsed().as_secs_f64();
             let neighbours = self.neighbour_phase(t, gas, fitted);
             let start = Instant::now();
-            self.predict_neighbourhood(t, fitted, &neighbours);
+            self.predict_neighbourhood(t, gas, fitted, &neighbours);
             self.profile.hydro_s += start.elapsed().as_secs_f64();
             self.density_phase(t, gas, &body_positions, &neighbours);
             self.force_phase(t, gas, fitted, &body_positions, &neighbours);
