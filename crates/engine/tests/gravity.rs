@@ -98,11 +98,13 @@ fn two_particles_feel_the_analytic_softened_force() {
 
 #[test]
 fn results_are_identical_for_one_and_two_threads() {
-    let d = disk(5_000, 5);
-    let particles = PointMasses::new(&d.position, &d.mass, &d.softening).unwrap();
+    // Large enough for the tree's build and walk to split their work between threads.
+    let (large, small) = (disk(40_000, 5), disk(5_000, 5));
+    let tree_particles = PointMasses::new(&large.position, &large.mass, &large.softening).unwrap();
+    let particles = PointMasses::new(&small.position, &small.mass, &small.softening).unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| (tree_field(particles, 0.7).unwrap(), direct_field(particles)))
+        pool.install(|| (tree_field(tree_particles, 0.7).unwrap(), direct_field(particles)))
     };
     assert!(run(1) == run(2), "results differ between 1 and 2 threads");
 }

@@ -1,8 +1,15 @@
 //! The integrator's particle store: one structure of arrays per family, in
 //! storage order (the gas in the order of its latest tree), ids alongside.
 
+use rayon::prelude::*;
+
 use crate::ensure_argument;
 use crate::error::Result;
+
+/// Entry k of the result is `values[order[k]]` (a gather, on all threads).
+fn reordered<T: Copy + Send + Sync>(values: &[T], order: &[u32]) -> Vec<T> {
+    order.par_iter().map(|&i| values[i as usize]).collect()
+}
 
 /// Kinematics of one family: the same arrays for gas and for the bodies
 /// (star and planets). Code units: AU, Msun, AU per code time.
@@ -115,8 +122,8 @@ impl Motion {
 
     /// Reorders every array: entry k becomes the old entry `order[k]`.
     pub fn permute(&mut self, order: &[u32]) {
-        fn take<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-            *v = order.iter().map(|&i| v[i as usize]).collect();
+        fn take<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
+            *v = reordered(v, order);
         }
         take(&mut self.id, order);
         take(&mut self.mass, order);
@@ -188,7 +195,7 @@ impl GasFields {
     /// Reorders every array like `Motion::permute`.
     pub fn permute(&mut self, order: &[u32]) {
         for (_, column) in self.columns_mut() {
-            *column = order.iter().map(|&i| column[i as usize]).collect();
+            *column = reordered(column, order);
         }
     }
 }

@@ -11,15 +11,17 @@ pub(super) struct Topology {
     pub order: Vec<u32>,
 }
 
+/// Subtrees of at least this many particles build their two halves on two
+/// threads (into node lists of their own, joined in the serial order).
+const PARALLEL_MIN_PARTICLES: usize = 16384;
+
 /// Builds the node topology and the slot order for the given positions.
 pub(super) fn tree_order(position: &[[f64; 3]], bucket_size: usize) -> Topology {
     let n = position.len();
-    let mut topology = Topology {
-        nodes: Vec::with_capacity(2 * n / bucket_size + 1),
-        order: (0..n as u32).collect(),
-    };
-    split(&mut topology, position, 0, n, bucket_size, 0);
-    topology
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut nodes = Vec::with_capacity(2 * n / bucket_size + 1);
+    subtree(&mut nodes, position, &mut order, 0, bucket_size, 0);
+    Topology { nodes, order }
 }
 
 fn bounds(position: &[[f64; 3]], slots: &[u32]) -> ([f64; 3], [f64; 3]) {
@@ -35,27 +37,77 @@ fn bounds(position: &[[f64; 3]], slots: &[u32]) -> ([f64; 3], [f64; 3]) {
     (lo, hi)
 }
 
-/// Creates the node for slots `start..end` and its subtree; returns its index.
-fn split(
-    topology: &mut Topology,
+/// Appends to `nodes`, in preorder, the node for `slots` (the slots from
+/// `start` on) and its subtree, and orders `slots` to match; ids are indices
+/// into `nodes`. The nodes and the order are the same whatever the threads.
+fn subtree(
+    nodes: &mut Vec<Node>,
     position: &[[f64; 3]],
+    slots: &mut [u32],
     start: usize,
-    end: usize,
     bucket_size: usize,
     depth: usize,
-) -> u32 {
-    let id = topology.nodes.len();
-    topology.nodes.push(Node { start: start as u32, end: end as u32, ..Node::default() });
-    if end - start <= bucket_size {
-        return id as u32;
+) {
+    let (id, count) = (nodes.len(), slots.len());
+    nodes.push(Node { start: start as u32, end: (start + count) as u32, ..Node::default() });
+    let Some(left_count) = split(position, slots, bucket_size, depth) else {
+        return;
+    };
+    let (left_slots, right_slots) = slots.split_at_mut(left_count);
+    let right_start = start + left_count;
+    if count >= PARALLEL_MIN_PARTICLES {
+        let build = |slots: &mut [u32], start: usize| {
+            let mut own = Vec::new();
+            subtree(&mut own, position, slots, start, bucket_size, depth + 1);
+            own
+        };
+        let (left, right) =
+            rayon::join(|| build(left_slots, start), || build(right_slots, right_start));
+        append_relocated(nodes, left);
+        let right_id = nodes.len();
+        append_relocated(nodes, right);
+        nodes[id].left = (id + 1) as u32;
+        nodes[id].right = right_id as u32;
+    } else {
+        subtree(nodes, position, left_slots, start, bucket_size, depth + 1);
+        let right_id = nodes.len();
+        subtree(nodes, position, right_slots, right_start, bucket_size, depth + 1);
+        nodes[id].left = (id + 1) as u32;
+        nodes[id].right = right_id as u32;
     }
-    let slots = &mut topology.order[start..end];
+}
+
+/// Appends a subtree built with ids from 0, its child ids shifted to match.
+fn append_relocated(nodes: &mut Vec<Node>, subtree: Vec<Node>) {
+    let offset = nodes.len() as u32;
+    nodes.extend(subtree.into_iter().map(|mut node| {
+        if !node.is_leaf() {
+            node.left += offset;
+            node.right += offset;
+        }
+        node
+    }));
+}
+
+/// Orders `slots` into the two halves of their cell (the longest side split
+/// at its midpoint, or at the median deep down or where the midpoint
+/// separates nothing) and returns the size of the first; None for a bucket
+/// or for particles that all coincide.
+fn split(
+    position: &[[f64; 3]],
+    slots: &mut [u32],
+    bucket_size: usize,
+    depth: usize,
+) -> Option<usize> {
+    if slots.len() <= bucket_size {
+        return None;
+    }
     let (lo, hi) = bounds(position, slots);
     let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     let axis = (0..3).fold(0, |best, a| if extent[a] > extent[best] { a } else { best });
     if extent[axis] == 0.0 {
         // All particles coincide: nothing can separate them.
-        return id as u32;
+        return None;
     }
     let mid = 0.5 * (lo[axis] + hi[axis]);
     let mut left_count = partition(slots, |i| position[i as usize][axis] < mid);
@@ -65,11 +117,7 @@ fn split(
             position[a as usize][axis].total_cmp(&position[b as usize][axis]).then(a.cmp(&b))
         });
     }
-    let left = split(topology, position, start, start + left_count, bucket_size, depth + 1);
-    let right = split(topology, position, start + left_count, end, bucket_size, depth + 1);
-    topology.nodes[id].left = left;
-    topology.nodes[id].right = right;
-    id as u32
+    Some(left_count)
 }
 
 /// In-place partition: slots satisfying `goes_left` first; returns their count.

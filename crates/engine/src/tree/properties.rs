@@ -1,8 +1,6 @@
 //! Per-node mass distribution: boxes, centres of mass, moments, bounds.
-//! Leaves are computed from their particles (in parallel), inner nodes from
-//! their children, deepest first.
-
-use rayon::prelude::*;
+//! Leaves are computed from their particles, inner nodes from their
+//! children, the two halves of large subtrees in parallel.
 
 use super::{Node, Tree};
 use crate::multipole::{moments_add_particle, moments_add_shifted, Moments, N_MOMENTS};
@@ -62,46 +60,71 @@ fn leaf_properties(tree: &Tree, node: &Node) -> (Node, Moments) {
     (out, moments)
 }
 
+/// Subtrees of at least this many particles compute their halves on two threads.
+const PARALLEL_MIN_PARTICLES: usize = 16384;
+
 pub(super) fn compute(tree: &mut Tree) {
-    tree.moments.clear();
-    tree.moments.resize(tree.nodes.len(), [0.0; N_MOMENTS]);
-    let leaves: Vec<(Node, Moments)> =
-        tree.leaves.par_iter().map(|&id| leaf_properties(tree, &tree.nodes[id as usize])).collect();
-    for (&id, (node, moments)) in tree.leaves.iter().zip(leaves) {
-        tree.nodes[id as usize] = node;
-        tree.moments[id as usize] = moments;
+    let mut nodes = std::mem::take(&mut tree.nodes);
+    let mut moments = vec![[0.0; N_MOMENTS]; nodes.len()];
+    if !nodes.is_empty() {
+        subtree_properties(tree, &mut nodes, &mut moments, 0);
     }
-    // Children always have larger indices than their parent.
-    for id in (0..tree.nodes.len()).rev() {
-        if tree.nodes[id].is_leaf() {
-            continue;
-        }
-        let (l, r) = (tree.nodes[id].left as usize, tree.nodes[id].right as usize);
-        let (left, right) = (&tree.nodes[l], &tree.nodes[r]);
-        let mut node = tree.nodes[id].clone();
-        for a in 0..3 {
-            node.lo[a] = left.lo[a].min(right.lo[a]);
-            node.hi[a] = left.hi[a].max(right.hi[a]);
-        }
-        node.mass = left.mass + right.mass;
-        let weighted = [
-            left.mass * left.com[0] + right.mass * right.com[0],
-            left.mass * left.com[1] + right.mass * right.com[1],
-            left.mass * left.com[2] + right.mass * right.com[2],
-        ];
-        node.com = centre_of_mass(weighted, node.mass, node.lo, node.hi);
-        node.softening_max = left.softening_max.max(right.softening_max);
-        let through_children = (distance(node.com, left.com) + left.b_max)
-            .max(distance(node.com, right.com) + right.b_max);
-        node.b_max = through_children.min(farthest_corner(node.com, node.lo, node.hi));
-        let centre = node.centre();
-        let radius_through_children = (distance(centre, left.centre()) + left.radius)
-            .max(distance(centre, right.centre()) + right.radius);
-        node.radius = radius_through_children.min(farthest_corner(centre, node.lo, node.hi));
-        let mut moments = [0.0; N_MOMENTS];
-        moments_add_shifted(&mut moments, node.com, left.com, &tree.moments[l]);
-        moments_add_shifted(&mut moments, node.com, right.com, &tree.moments[r]);
-        tree.moments[id] = moments;
-        tree.nodes[id] = node;
+    tree.nodes = nodes;
+    tree.moments = moments;
+}
+
+/// The properties of the subtree rooted at `nodes[0]` (node id `root_id`):
+/// in preorder a subtree's nodes are contiguous, its left subtree first, so
+/// the two halves are disjoint slices and can be filled side by side.
+fn subtree_properties(tree: &Tree, nodes: &mut [Node], moments: &mut [Moments], root_id: usize) {
+    if nodes[0].is_leaf() {
+        (nodes[0], moments[0]) = leaf_properties(tree, &nodes[0]);
+        return;
     }
+    let right = nodes[0].right as usize - root_id;
+    let parallel = nodes[0].count() >= PARALLEL_MIN_PARTICLES;
+    let (root, children) = nodes.split_at_mut(1);
+    let (root_moments, child_moments) = moments.split_at_mut(1);
+    let (left_nodes, right_nodes) = children.split_at_mut(right - 1);
+    let (left_moments, right_moments) = child_moments.split_at_mut(right - 1);
+    if parallel {
+        rayon::join(
+            || subtree_properties(tree, left_nodes, left_moments, root_id + 1),
+            || subtree_properties(tree, right_nodes, right_moments, root_id + right),
+        );
+    } else {
+        subtree_properties(tree, left_nodes, left_moments, root_id + 1);
+        subtree_properties(tree, right_nodes, right_moments, root_id + right);
+    }
+    let children = [(&left_nodes[0], &left_moments[0]), (&right_nodes[0], &right_moments[0])];
+    (root[0], root_moments[0]) = inner_properties(&root[0], children);
+}
+
+/// A node's properties from its two children's (node and moments).
+fn inner_properties(node: &Node, children: [(&Node, &Moments); 2]) -> (Node, Moments) {
+    let [(left, left_moments), (right, right_moments)] = children;
+    let mut node = node.clone();
+    for a in 0..3 {
+        node.lo[a] = left.lo[a].min(right.lo[a]);
+        node.hi[a] = left.hi[a].max(right.hi[a]);
+    }
+    node.mass = left.mass + right.mass;
+    let weighted = [
+        left.mass * left.com[0] + right.mass * right.com[0],
+        left.mass * left.com[1] + right.mass * right.com[1],
+        left.mass * left.com[2] + right.mass * right.com[2],
+    ];
+    node.com = centre_of_mass(weighted, node.mass, node.lo, node.hi);
+    node.softening_max = left.softening_max.max(right.softening_max);
+    let through_children = (distance(node.com, left.com) + left.b_max)
+        .max(distance(node.com, right.com) + right.b_max);
+    node.b_max = through_children.min(farthest_corner(node.com, node.lo, node.hi));
+    let centre = node.centre();
+    let radius_through_children = (distance(centre, left.centre()) + left.radius)
+        .max(distance(centre, right.centre()) + right.radius);
+    node.radius = radius_through_children.min(farthest_corner(centre, node.lo, node.hi));
+    let mut moments = [0.0; N_MOMENTS];
+    moments_add_shifted(&mut moments, node.com, left.com, left_moments);
+    moments_add_shifted(&mut moments, node.com, right.com, right_moments);
+    (node, moments)
 }
