@@ -199,12 +199,11 @@ fn for_leaves_within_reach(
     }
 }
 
-/// Particles gathered near a group (see `near_leaf`), side by side for a
-/// vector scan: slots, positions (AU) and the square of each one's reach.
+/// Particles gathered near a leaf (`near_leaf`), side by side for a vector
+/// scan: slots, positions (AU) and the square of each one's reach.
 #[derive(Default)]
 pub struct Gathered {
-    /// The slots gathered (`near_leaf` writes them), then `fill`.
-    pub slots: Vec<u32>,
+    slots: Vec<u32>,
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
@@ -212,15 +211,30 @@ pub struct Gathered {
 }
 
 impl Gathered {
-    /// Refills with `slots`, where `frame` puts them, each with reach `reach(slot)`.
-    pub fn fill<F: Frame>(&mut self, frame: &F, reach: impl Fn(usize) -> f64) {
+    /// Gathers what `near_leaf` finds, where `frame` puts it, each particle
+    /// b with reach `scale` × 2 `smoothing[b]`.
+    pub fn gather<F: Frame>(
+        &mut self,
+        frame: &F,
+        leaf: usize,
+        own_reach: f64,
+        scale: f64,
+        smoothing: &[f64],
+        reach_max: &[f64],
+    ) {
+        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.slots);
         let slots = &self.slots;
         for (axis, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
             column.clear();
             column.extend(slots.iter().map(|&b| frame.position(b as usize)[axis]));
         }
         self.reach2.clear();
-        self.reach2.extend(slots.iter().map(|&b| reach(b as usize).powi(2)));
+        self.reach2.extend(slots.iter().map(|&b| (scale * 2.0 * smoothing[b as usize]).powi(2)));
+    }
+
+    /// The slots gathered, in slot order.
+    pub fn slots(&self) -> &[u32] {
+        &self.slots
     }
 
     /// Those closer to `x` than `radius` or their own reach, with their
@@ -290,7 +304,7 @@ impl Gathered {
 /// leaf `leaf` than `own_reach` or than its own `scale` × 2h (`reach_max`
 /// bounds 2h within each node), in slot order: a superset, for a group of
 /// particles of one leaf, of what `within_either_reach` finds for each.
-pub fn near_leaf<F: Frame>(
+fn near_leaf<F: Frame>(
     frame: &F,
     leaf: usize,
     own_reach: f64,

@@ -4,7 +4,7 @@ mod common;
 
 use common::SplitMix;
 use engine::eos::Eos;
-use engine::neighbours::{near_leaf, within_either_reach, Gathered};
+use engine::neighbours::{within_either_reach, Gathered};
 use engine::particles::PointMasses;
 use engine::sph::{hydro, Gas, SphParams};
 use engine::tree::{Fitted, Tree, DEFAULT_BUCKET_SIZE};
@@ -75,9 +75,8 @@ fn searches_find_everyone_within_either_reach() {
         let slots = node.start as usize..node.end as usize;
         let own = |s: usize| 2.2 * h[s];
         let leaf_reach = slots.clone().map(own).fold(0.0, f64::max);
-        near_leaf(&frame, leaf as usize, leaf_reach, scale, &reach_max, &mut gathered.slots);
-        gathered.fill(&frame, |b| scale * 2.0 * h[b]);
-        let pool = gathered.slots.clone();
+        gathered.gather(&frame, leaf as usize, leaf_reach, scale, &h, &reach_max);
+        let pool = gathered.slots();
         for s in slots {
             let x = tree.position[s];
             let expected: Vec<u32> = (0..tree.len())

@@ -11,11 +11,11 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{Motion, System, MAX_RUNG_LIMIT};
+use super::{System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, near_leaf, Gathered};
+use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -30,7 +30,7 @@ const SEARCH_RADIUS_PER_H: f64 = 2.2;
 /// Candidates for a neighbour list: slots and squared distances.
 type Candidates = Vec<(u32, f64)>;
 
-/// The particles near one leaf (`near_leaf`), where the frame puts them, and
+/// The particles near one leaf (`Gathered`), where the frame puts them, and
 /// the pick of those within reach of one particle of the leaf.
 #[derive(Default)]
 struct LeafSearch {
@@ -40,21 +40,6 @@ struct LeafSearch {
 }
 
 impl LeafSearch {
-    /// Gathers the particles that may lie within `own_reach`, or their own
-    /// `scale` × 2h, of some particle of `leaf`.
-    fn gather<F: Frame>(
-        &mut self,
-        frame: &F,
-        leaf: usize,
-        own_reach: f64,
-        scale: f64,
-        smoothing: &[f64],
-        reach_max: &[f64],
-    ) {
-        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.gathered.slots);
-        self.gathered.fill(frame, |b| scale * 2.0 * smoothing[b]);
-    }
-
     /// h of slot `s` of the leaf (half the distance to its k-th nearest
     /// neighbour) and, when that neighbour lies within `radius`, the
     /// candidates for its neighbour list; beyond, h from a widening search.
@@ -98,38 +83,6 @@ macro_rules! with_frame {
     };
 }
 
-/// The gas as the SPH sums see it at one time.
-struct Predicted<'a, F: Frame> {
-    frame: &'a F,
-    gas: &'a Motion,
-    h: &'a [f64],
-    /// Half the step of each rung.
-    half_step: [f64; MAX_RUNG_LIMIT as usize + 1],
-    time: f64,
-}
-
-impl<F: Frame> GasView for Predicted<'_, F> {
-    #[inline]
-    fn position(&self, s: usize) -> [f64; 3] {
-        self.frame.position(s)
-    }
-    #[inline]
-    fn velocity(&self, s: usize) -> [f64; 3] {
-        let g = self.gas;
-        let since_middle = self.time - g.kick_time[s] - self.half_step[g.rung[s] as usize];
-        let (v, a) = (g.velocity[s], g.acceleration[s]);
-        [v[0] + a[0] * since_middle, v[1] + a[1] * since_middle, v[2] + a[2] * since_middle]
-    }
-    #[inline]
-    fn mass(&self, s: usize) -> f64 {
-        self.gas.mass[s]
-    }
-    #[inline]
-    fn h(&self, s: usize) -> f64 {
-        self.h[s]
-    }
-}
-
 /// Positions and velocities of the gas at the time of a sub-step, written
 /// for the particles the SPH sums will read (slot order; the others hold
 /// whatever an earlier sub-step left). `stamp[s] == current` marks those
@@ -157,8 +110,9 @@ impl Prediction {
     }
 }
 
-/// The gas as `Predicted` puts it, read from where `predict_neighbourhood`
-/// wrote it: a particle is predicted once per sub-step, not once per pair.
+/// The gas as the SPH sums see it at one time, read from where
+/// `predict_neighbourhood` wrote it: a particle is predicted once per
+/// sub-step, not once per pair.
 struct Prepared<'a> {
     position: &'a [[f64; 3]],
     velocity: &'a [[f64; 3]],
@@ -197,14 +151,6 @@ struct DensityRow {
 }
 
 impl System {
-    fn predicted<'a, F: Frame>(&'a self, frame: &'a F, t: f64) -> Predicted<'a, F> {
-        let mut half_step = [0.0; MAX_RUNG_LIMIT as usize + 1];
-        for (rung, half) in half_step.iter_mut().enumerate() {
-            *half = 0.5 * rung_step(self.numerics.base_step, rung as u8);
-        }
-        Predicted { frame, gas: &self.gas, h: &self.gas_fields.h, half_step, time: t }
-    }
-
     /// The view of the SPH sums, once `predict_neighbourhood` has run.
     fn prepared(&self) -> Prepared<'_> {
         let p = &self.prediction;
@@ -217,7 +163,9 @@ impl System {
     }
 
     /// Predicts, at `t`, the active gas `gas` and every particle on its
-    /// neighbour lists into `prediction`.
+    /// neighbour lists into `prediction`: positions on their drift lines,
+    /// velocities extrapolated from the middle of their step with their
+    /// latest acceleration.
     fn predict_neighbourhood(
         &mut self,
         t: f64,
@@ -227,14 +175,20 @@ impl System {
     ) {
         let mut p = std::mem::take(&mut self.prediction);
         p.begin(self.gas.len());
+        let mut half_step = [0.0; MAX_RUNG_LIMIT as usize + 1];
+        for (rung, half) in half_step.iter_mut().enumerate() {
+            *half = 0.5 * rung_step(self.numerics.base_step, rung as u8);
+        }
+        let g = &self.gas;
         with_frame!(self, t, fitted, frame => {
-            let view = self.predicted(frame, t);
             for &b in gas.iter().chain(neighbours.iter().flatten()) {
                 let b = b as usize;
                 if p.stamp[b] != p.current {
                     p.stamp[b] = p.current;
-                    p.position[b] = view.position(b);
-                    p.velocity[b] = view.velocity(b);
+                    p.position[b] = frame.position(b);
+                    let since_middle = t - g.kick_time[b] - half_step[g.rung[b] as usize];
+                    let (v, a) = (g.velocity[b], g.acceleration[b]);
+                    p.velocity[b] = std::array::from_fn(|c| v[c] + a[c] * since_middle);
                 }
             }
         });
@@ -304,7 +258,7 @@ impl System {
                 let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
-                search.gather(frame, leaf, group_reach, scale, previous, reach_max);
+                search.gathered.gather(frame, leaf, group_reach, scale, previous, reach_max);
                 group
                     .iter()
                     .map(|&s| {

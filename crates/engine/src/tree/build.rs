@@ -55,7 +55,7 @@ fn subtree(
     };
     let (left_slots, right_slots) = slots.split_at_mut(left_count);
     let right_start = start + left_count;
-    if count >= PARALLEL_MIN_PARTICLES {
+    let right_id = if count >= PARALLEL_MIN_PARTICLES {
         let build = |slots: &mut [u32], start: usize| {
             let mut own = Vec::new();
             subtree(&mut own, position, slots, start, bucket_size, depth + 1);
@@ -66,15 +66,15 @@ fn subtree(
         append_relocated(nodes, left);
         let right_id = nodes.len();
         append_relocated(nodes, right);
-        nodes[id].left = (id + 1) as u32;
-        nodes[id].right = right_id as u32;
+        right_id
     } else {
         subtree(nodes, position, left_slots, start, bucket_size, depth + 1);
         let right_id = nodes.len();
         subtree(nodes, position, right_slots, right_start, bucket_size, depth + 1);
-        nodes[id].left = (id + 1) as u32;
-        nodes[id].right = right_id as u32;
-    }
+        right_id
+    };
+    nodes[id].left = (id + 1) as u32;
+    nodes[id].right = right_id as u32;
 }
 
 /// Appends a subtree built with ids from 0, its child ids shifted to match.
