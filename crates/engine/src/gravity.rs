@@ -23,7 +23,10 @@
 //! `MIN_CELL_PARTICLES`. Otherwise the larger of the two is split: S is
 //! replaced by its children, or kept for T's children. At a target group (a
 //! node of at most `TARGET_GROUP_SIZE` particles) the remaining sources are
-//! opened down to leaves, which are summed pair by pair, and the local
+//! opened down to leaves, which are summed pair by pair (in single
+//! precision, positions relative to the group: the pairs are near, and the
+//! rounding, ~1e-6 of their pull, lies far below the truncation errors of
+//! the expansions; the local expansions stay in double precision), and the local
 //! expansion, shifted down the tree, is evaluated at each particle. Far
 //! fields are thus shared by all the targets below the node that accepted
 //! them, and the cost grows as N rather than N log N.
@@ -39,7 +42,7 @@ use crate::multipole::{
     local_add_cell, local_add_cells, local_add_lanes, local_field, local_shifted, Lanes, Local,
     Real, LANES, N_MOMENTS,
 };
-use crate::pair_sum::{PairSums, SourceSlice};
+use crate::pair_sum::{NearSlice, NearSums, PairSums, SourceSlice};
 use crate::particles::PointMasses;
 use crate::tree::{ActiveMarks, Fitted, Frame, Node, Tree, DEFAULT_BUCKET_SIZE};
 
@@ -155,7 +158,7 @@ impl<F: Frame> Walk<'_, F> {
         }
         local_add_lanes(&mut local, &lanes);
         if is_group {
-            let sources = Sources::gather(frame, &direct, t);
+            let sources = Sources::gather(frame, &direct, t, t_centre);
             for (k, slot) in (t.start as usize..t.end as usize).enumerate() {
                 if !self.is_target(slot) {
                     continue;
@@ -192,23 +195,32 @@ impl<F: Frame> Walk<'_, F> {
 }
 
 /// The particles a target group sums pair by pair, copied side by side
-/// (structure of arrays) so that the pair loop runs over long unit strides.
+/// (structure of arrays) so that the pair loop runs over long unit strides,
+/// in single precision with positions relative to the group's centre (the
+/// pairs are near: see `NearSlice`).
 struct Sources {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    mass: Vec<f64>,
-    softening: Vec<f64>,
+    centre: [f64; 3],
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    mass: Vec<f32>,
+    softening: Vec<f32>,
     /// For each particle of the target group, the index of its own entry.
     own_entry: Vec<Option<usize>>,
 }
 
 impl Sources {
-    fn gather<F: Frame>(frame: &F, ranges: &[(u32, u32)], group: &Node) -> Sources {
+    fn gather<F: Frame>(
+        frame: &F,
+        ranges: &[(u32, u32)],
+        group: &Node,
+        centre: [f64; 3],
+    ) -> Sources {
         let tree = frame.tree();
         let total: usize = ranges.iter().map(|&(start, end)| (end - start) as usize).sum();
         let room = || Vec::with_capacity(total);
         let mut out = Sources {
+            centre,
             x: room(),
             y: room(),
             z: room(),
@@ -217,17 +229,18 @@ impl Sources {
             own_entry: vec![None; group.count()],
         };
         let own = group.start as usize..group.end as usize;
+        let relative = |j: usize, axis: usize| (frame.position(j)[axis] - centre[axis]) as f32;
         for &(start, end) in ranges {
             let (start, end) = (start as usize, end as usize);
             let first = out.x.len();
             for j in own.start.max(start)..own.end.min(end) {
                 out.own_entry[j - own.start] = Some(first + j - start);
             }
-            out.x.extend((start..end).map(|j| frame.position(j)[0]));
-            out.y.extend((start..end).map(|j| frame.position(j)[1]));
-            out.z.extend((start..end).map(|j| frame.position(j)[2]));
-            out.mass.extend_from_slice(&tree.mass[start..end]);
-            out.softening.extend_from_slice(&tree.softening[start..end]);
+            out.x.extend((start..end).map(|j| relative(j, 0)));
+            out.y.extend((start..end).map(|j| relative(j, 1)));
+            out.z.extend((start..end).map(|j| relative(j, 2)));
+            out.mass.extend(tree.mass[start..end].iter().map(|&m| m as f32));
+            out.softening.extend(tree.softening[start..end].iter().map(|&e| e as f32));
         }
         out
     }
@@ -235,7 +248,9 @@ impl Sources {
     /// Acceleration and potential at `x` (softening `eps`), the `member`-th
     /// particle of the target group, from all entries but its own.
     fn pull_on(&self, x: [f64; 3], eps: f64, member: usize) -> ([f64; 3], f64) {
-        let mut lanes = PairSums::default();
+        let x = std::array::from_fn(|axis| (x[axis] - self.centre[axis]) as f32);
+        let eps = eps as f32;
+        let mut lanes = NearSums::default();
         match self.own_entry[member] {
             Some(p) => {
                 lanes.add(x, eps, self.range(0, p));
@@ -246,8 +261,8 @@ impl Sources {
         lanes.total()
     }
 
-    fn range(&self, a: usize, b: usize) -> SourceSlice<'_> {
-        SourceSlice {
+    fn range(&self, a: usize, b: usize) -> NearSlice<'_> {
+        NearSlice {
             x: &self.x,
             y: &self.y,
             z: &self.z,

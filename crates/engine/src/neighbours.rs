@@ -10,6 +10,75 @@ pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
+/// The neighbour lists of a sequence of particles, stored one after another
+/// (no allocation per list).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourLists {
+    ends: Vec<usize>,
+    members: Vec<u32>,
+}
+
+impl NeighbourLists {
+    /// Number of lists.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// True when there is no list.
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+
+    /// List `i`.
+    pub fn get(&self, i: usize) -> &[u32] {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        &self.members[start..self.ends[i]]
+    }
+
+    /// The lists in order.
+    pub fn iter(&self) -> impl Iterator<Item = &[u32]> {
+        (0..self.len()).map(|i| self.get(i))
+    }
+
+    /// Every member of every list, in order.
+    pub fn members(&self) -> &[u32] {
+        &self.members
+    }
+
+    /// Appends a list: those of `candidates` that `keep` accepts. Branch-free
+    /// (a neighbour is kept or not about as often as not).
+    pub fn push_kept<T: Copy>(
+        &mut self,
+        candidates: &[T],
+        member: impl Fn(T) -> u32,
+        keep: impl Fn(T) -> bool,
+    ) {
+        let start = self.members.len();
+        self.members.resize(start + candidates.len(), 0);
+        let room = &mut self.members[start..];
+        let mut kept = 0;
+        for &c in candidates {
+            room[kept] = member(c);
+            kept += keep(c) as usize;
+        }
+        self.members.truncate(start + kept);
+        self.ends.push(self.members.len());
+    }
+
+    /// Removes every list, keeping the memory.
+    pub fn clear(&mut self) {
+        self.ends.clear();
+        self.members.clear();
+    }
+
+    /// Appends the lists of `other`, in order.
+    pub fn append(&mut self, other: &NeighbourLists) {
+        let offset = self.members.len();
+        self.members.extend_from_slice(&other.members);
+        self.ends.extend(other.ends.iter().map(|&end| end + offset));
+    }
+}
+
 /// A squared distance ordered by `total_cmp`, for the heap.
 #[derive(PartialEq)]
 struct Candidate(f64);

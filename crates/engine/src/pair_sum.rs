@@ -1,11 +1,12 @@
-//! Sums of softened pair forces over runs of sources: the near field of the
-//! tree walk and all of direct summation.
+//! Sums of softened pair forces over runs of sources: in double precision
+//! (`PairSums`) for direct summation and the pull of the bodies, in single
+//! precision (`NearSums`) for the near field of the tree walk.
 //!
-//! Four independent partial sums ("lanes") are kept; on x86-64 processors
-//! with AVX they are four SIMD lanes, elsewhere four scalars. Both paths
-//! perform the same operations in the same order as `kernel::softened_pair`,
-//! so the results are the same bits on every path, and every sum is added in
-//! a fixed order whatever the number of threads.
+//! Independent partial sums ("lanes") are kept: four f64 or eight f32, on
+//! x86-64 processors with AVX one SIMD register, elsewhere scalars. Both
+//! paths perform the same operations in the same order as
+//! `kernel::softened_pair`, so the results are the same bits on every path,
+//! and every sum is added in a fixed order whatever the number of threads.
 
 use crate::kernel::softened_pair;
 
@@ -38,6 +39,93 @@ impl<'a> SourceSlice<'a> {
     fn len(&self) -> usize {
         self.x.len()
     }
+}
+
+/// The body of the AVX pair loop, for four f64 or eight f32 lanes: the same
+/// operations whatever the precision, the intrinsics of that precision.
+macro_rules! avx_pair_loop {
+    ($sums:ident, $x:ident, $eps:ident, $s:ident, $real:ty, $lanes:expr, $all:expr,
+     $set1:ident, $loadu:ident, $storeu:ident, $add:ident, $sub:ident, $mul:ident,
+     $div:ident, $sqrt:ident, $xor:ident, $cmp:ident, $blendv:ident, $movemask:ident) => {{
+        // Constants rounded from f64, as `PairReal::of` rounds them.
+        #[allow(clippy::unnecessary_cast)]
+        let c = |v: f64| $set1(v as $real);
+        let (xv, yv, zv, epsv) = ($set1($x[0]), $set1($x[1]), $set1($x[2]), $set1($eps));
+        let mut ax = $loadu($sums.acc[0].as_ptr());
+        let mut ay = $loadu($sums.acc[1].as_ptr());
+        let mut az = $loadu($sums.acc[2].as_ptr());
+        let mut pot = $loadu($sums.potential.as_ptr());
+        let one = c(1.0);
+        let sign = c(-0.0);
+        for j in (0..$s.len()).step_by($lanes) {
+            let dx = $sub(xv, $loadu($s.x.as_ptr().add(j)));
+            let dy = $sub(yv, $loadu($s.y.as_ptr().add(j)));
+            let dz = $sub(zv, $loadu($s.z.as_ptr().add(j)));
+            let r2 = $add($add($mul(dx, dx), $mul(dy, dy)), $mul(dz, dz));
+            let r = $sqrt(r2);
+            let soft = $loadu($s.softening.as_ptr().add(j));
+            let pair_eps = $mul(c(0.5), $add(epsv, soft));
+            // Newtonian branch.
+            let inv_r = $div(one, r);
+            let k_newton = $mul($mul(inv_r, inv_r), inv_r);
+            let phi_newton = $xor(inv_r, sign);
+            let newtonian = $cmp(r, $mul(c(2.0), pair_eps), _CMP_GE_OQ);
+            // Pairs all beyond the softening reach (most, far from a group)
+            // skip the softened branches: the blend would discard them.
+            let (k, phi) = if $movemask(newtonian) == $all {
+                (k_newton, phi_newton)
+            } else {
+                // Softened branches, as in kernel.rs term by term.
+                let inv_eps = $div(one, pair_eps);
+                let u = $mul(r, inv_eps);
+                let inv_u = $mul(pair_eps, inv_r);
+                let u2 = $mul(u, u);
+                let u3 = $mul(u2, u);
+                let f_inner = $add($sub(c(4.0 / 3.0), $mul(c(1.2), u2)), $mul($mul(c(0.5), u2), u));
+                let f_outer = $sub(
+                    $sub(
+                        $add($sub(c(8.0 / 3.0), $mul(c(3.0), u)), $mul(c(1.2), u2)),
+                        $mul(u3, c(1.0 / 6.0)),
+                    ),
+                    $mul($mul($mul(inv_u, inv_u), inv_u), c(1.0 / 15.0)),
+                );
+                let g_inner = $sub(
+                    $add(
+                        $sub($mul(c(2.0 / 3.0), u2), $mul($mul(c(0.3), u2), u2)),
+                        $mul($mul($mul(c(0.1), u2), u2), u),
+                    ),
+                    c(1.4),
+                );
+                let g_outer = $add(
+                    $sub(
+                        $sub(
+                            $add($sub($mul(c(4.0 / 3.0), u2), u3), $mul($mul(c(0.3), u2), u2)),
+                            $mul($mul(u3, u2), c(1.0 / 30.0)),
+                        ),
+                        c(1.6),
+                    ),
+                    $mul(inv_u, c(1.0 / 15.0)),
+                );
+                let inner = $cmp(u, one, _CMP_LT_OQ);
+                let f = $blendv(f_outer, f_inner, inner);
+                let g = $blendv(g_outer, g_inner, inner);
+                let e3 = $mul($mul(inv_eps, inv_eps), inv_eps);
+                let k_soft = $mul(e3, f);
+                let phi_soft = $mul(inv_eps, g);
+                ($blendv(k_soft, k_newton, newtonian), $blendv(phi_soft, phi_newton, newtonian))
+            };
+            let m = $loadu($s.mass.as_ptr().add(j));
+            let mk = $mul(m, k);
+            ax = $sub(ax, $mul(mk, dx));
+            ay = $sub(ay, $mul(mk, dy));
+            az = $sub(az, $mul(mk, dz));
+            pot = $add(pot, $mul(m, phi));
+        }
+        $storeu($sums.acc[0].as_mut_ptr(), ax);
+        $storeu($sums.acc[1].as_mut_ptr(), ay);
+        $storeu($sums.acc[2].as_mut_ptr(), az);
+        $storeu($sums.potential.as_mut_ptr(), pot);
+    }};
 }
 
 /// Running sums of acceleration (G = 1) and potential at one target.
@@ -85,100 +173,27 @@ impl PairSums {
     #[target_feature(enable = "avx")]
     unsafe fn add_avx(&mut self, x: [f64; 3], eps: f64, s: SourceSlice<'_>) {
         use std::arch::x86_64::*;
-        let c = _mm256_set1_pd;
-        let (xv, yv, zv, epsv) = (c(x[0]), c(x[1]), c(x[2]), c(eps));
-        let mut ax = _mm256_loadu_pd(self.acc[0].as_ptr());
-        let mut ay = _mm256_loadu_pd(self.acc[1].as_ptr());
-        let mut az = _mm256_loadu_pd(self.acc[2].as_ptr());
-        let mut pot = _mm256_loadu_pd(self.potential.as_ptr());
-        let one = c(1.0);
-        let sign = c(-0.0);
-        for j in (0..s.len()).step_by(LANES) {
-            let dx = _mm256_sub_pd(xv, _mm256_loadu_pd(s.x.as_ptr().add(j)));
-            let dy = _mm256_sub_pd(yv, _mm256_loadu_pd(s.y.as_ptr().add(j)));
-            let dz = _mm256_sub_pd(zv, _mm256_loadu_pd(s.z.as_ptr().add(j)));
-            let r2 = _mm256_add_pd(
-                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
-                _mm256_mul_pd(dz, dz),
-            );
-            let r = _mm256_sqrt_pd(r2);
-            let soft = _mm256_loadu_pd(s.softening.as_ptr().add(j));
-            let pair_eps = _mm256_mul_pd(c(0.5), _mm256_add_pd(epsv, soft));
-            // Newtonian branch.
-            let inv_r = _mm256_div_pd(one, r);
-            let k_newton = _mm256_mul_pd(_mm256_mul_pd(inv_r, inv_r), inv_r);
-            let phi_newton = _mm256_xor_pd(inv_r, sign);
-            let newtonian = _mm256_cmp_pd(r, _mm256_mul_pd(c(2.0), pair_eps), _CMP_GE_OQ);
-            // Pairs all beyond the softening reach (most, far from a group)
-            // skip the softened branches: the blend would discard them.
-            let (k, phi) = if _mm256_movemask_pd(newtonian) == 0b1111 {
-                (k_newton, phi_newton)
-            } else {
-                // Softened branches, as in kernel.rs term by term.
-                let inv_eps = _mm256_div_pd(one, pair_eps);
-                let u = _mm256_mul_pd(r, inv_eps);
-                let inv_u = _mm256_mul_pd(pair_eps, inv_r);
-                let u2 = _mm256_mul_pd(u, u);
-                let u3 = _mm256_mul_pd(u2, u);
-                let f_inner = _mm256_add_pd(
-                    _mm256_sub_pd(c(4.0 / 3.0), _mm256_mul_pd(c(1.2), u2)),
-                    _mm256_mul_pd(_mm256_mul_pd(c(0.5), u2), u),
-                );
-                let f_outer = _mm256_sub_pd(
-                    _mm256_sub_pd(
-                        _mm256_add_pd(
-                            _mm256_sub_pd(c(8.0 / 3.0), _mm256_mul_pd(c(3.0), u)),
-                            _mm256_mul_pd(c(1.2), u2),
-                        ),
-                        _mm256_mul_pd(u3, c(1.0 / 6.0)),
-                    ),
-                    _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(inv_u, inv_u), inv_u), c(1.0 / 15.0)),
-                );
-                let g_inner = _mm256_sub_pd(
-                    _mm256_add_pd(
-                        _mm256_sub_pd(
-                            _mm256_mul_pd(c(2.0 / 3.0), u2),
-                            _mm256_mul_pd(_mm256_mul_pd(c(0.3), u2), u2),
-                        ),
-                        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(c(0.1), u2), u2), u),
-                    ),
-                    c(1.4),
-                );
-                let g_outer = _mm256_add_pd(
-                    _mm256_sub_pd(
-                        _mm256_sub_pd(
-                            _mm256_add_pd(
-                                _mm256_sub_pd(_mm256_mul_pd(c(4.0 / 3.0), u2), u3),
-                                _mm256_mul_pd(_mm256_mul_pd(c(0.3), u2), u2),
-                            ),
-                            _mm256_mul_pd(_mm256_mul_pd(u3, u2), c(1.0 / 30.0)),
-                        ),
-                        c(1.6),
-                    ),
-                    _mm256_mul_pd(inv_u, c(1.0 / 15.0)),
-                );
-                let inner = _mm256_cmp_pd(u, one, _CMP_LT_OQ);
-                let f = _mm256_blendv_pd(f_outer, f_inner, inner);
-                let g = _mm256_blendv_pd(g_outer, g_inner, inner);
-                let e3 = _mm256_mul_pd(_mm256_mul_pd(inv_eps, inv_eps), inv_eps);
-                let k_soft = _mm256_mul_pd(e3, f);
-                let phi_soft = _mm256_mul_pd(inv_eps, g);
-                (
-                    _mm256_blendv_pd(k_soft, k_newton, newtonian),
-                    _mm256_blendv_pd(phi_soft, phi_newton, newtonian),
-                )
-            };
-            let m = _mm256_loadu_pd(s.mass.as_ptr().add(j));
-            let mk = _mm256_mul_pd(m, k);
-            ax = _mm256_sub_pd(ax, _mm256_mul_pd(mk, dx));
-            ay = _mm256_sub_pd(ay, _mm256_mul_pd(mk, dy));
-            az = _mm256_sub_pd(az, _mm256_mul_pd(mk, dz));
-            pot = _mm256_add_pd(pot, _mm256_mul_pd(m, phi));
-        }
-        _mm256_storeu_pd(self.acc[0].as_mut_ptr(), ax);
-        _mm256_storeu_pd(self.acc[1].as_mut_ptr(), ay);
-        _mm256_storeu_pd(self.acc[2].as_mut_ptr(), az);
-        _mm256_storeu_pd(self.potential.as_mut_ptr(), pot);
+        avx_pair_loop!(
+            self,
+            x,
+            eps,
+            s,
+            f64,
+            LANES,
+            0b1111,
+            _mm256_set1_pd,
+            _mm256_loadu_pd,
+            _mm256_storeu_pd,
+            _mm256_add_pd,
+            _mm256_sub_pd,
+            _mm256_mul_pd,
+            _mm256_div_pd,
+            _mm256_sqrt_pd,
+            _mm256_xor_pd,
+            _mm256_cmp_pd,
+            _mm256_blendv_pd,
+            _mm256_movemask_pd
+        );
     }
 
     /// The sums of the lanes, added in a fixed order.
@@ -188,18 +203,141 @@ impl PairSums {
     }
 }
 
+/// Sources in single precision, positions relative to a common centre
+/// (AU), masses (Msun), softening lengths (AU): the near field of the tree
+/// walk, where pairs are close and single precision (relative error ~1e-7
+/// per pair, ~1e-6 on a sum) lies far below the tree's own errors.
+#[derive(Clone, Copy)]
+pub struct NearSlice<'a> {
+    pub x: &'a [f32],
+    pub y: &'a [f32],
+    pub z: &'a [f32],
+    pub mass: &'a [f32],
+    pub softening: &'a [f32],
+}
+
+impl<'a> NearSlice<'a> {
+    /// Entries `a..b`.
+    pub fn range(&self, a: usize, b: usize) -> NearSlice<'a> {
+        NearSlice {
+            x: &self.x[a..b],
+            y: &self.y[a..b],
+            z: &self.z[a..b],
+            mass: &self.mass[a..b],
+            softening: &self.softening[a..b],
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+}
+
+/// Number of partial sums of `NearSums`: eight f32 fill one AVX register.
+pub const NEAR_LANES: usize = 8;
+
+/// Running sums of acceleration (G = 1) and potential at one target, in
+/// single precision: as `PairSums`, twice the lanes, and the square roots
+/// and divisions (which bound the pair loop) at twice the rate.
+#[derive(Default)]
+pub struct NearSums {
+    acc: [[f32; NEAR_LANES]; 3],
+    potential: [f32; NEAR_LANES],
+}
+
+impl NearSums {
+    /// Adds the pull of `sources` on a particle at `x` (relative to the
+    /// sources' centre) with softening `eps` (mutual softening
+    /// (ε_a + ε_b)/2; no source may be the target itself).
+    #[inline]
+    pub fn add(&mut self, x: [f32; 3], eps: f32, sources: NearSlice<'_>) {
+        let whole = sources.len() / NEAR_LANES * NEAR_LANES;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has just been found to support AVX.
+            unsafe { self.add_avx(x, eps, sources.range(0, whole)) };
+        } else {
+            self.add_scalar(x, eps, sources.range(0, whole));
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.add_scalar(x, eps, sources.range(0, whole));
+        self.add_scalar(x, eps, sources.range(whole, sources.len()));
+    }
+
+    /// Entry j goes to lane j mod NEAR_LANES.
+    fn add_scalar(&mut self, x: [f32; 3], eps: f32, s: NearSlice<'_>) {
+        for j in 0..s.len() {
+            let l = j % NEAR_LANES;
+            let d = [x[0] - s.x[j], x[1] - s.y[j], x[2] - s.z[j]];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let (k, phi) = softened_pair(r2, 0.5 * (eps + s.softening[j]));
+            let mk = s.mass[j] * k;
+            self.acc[0][l] -= mk * d[0];
+            self.acc[1][l] -= mk * d[1];
+            self.acc[2][l] -= mk * d[2];
+            self.potential[l] += s.mass[j] * phi;
+        }
+    }
+
+    /// The eight-lane path; `s` holds a multiple of eight entries. The
+    /// operations of `PairSums::add_avx`, in single precision.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn add_avx(&mut self, x: [f32; 3], eps: f32, s: NearSlice<'_>) {
+        use std::arch::x86_64::*;
+        avx_pair_loop!(
+            self,
+            x,
+            eps,
+            s,
+            f32,
+            NEAR_LANES,
+            0xff,
+            _mm256_set1_ps,
+            _mm256_loadu_ps,
+            _mm256_storeu_ps,
+            _mm256_add_ps,
+            _mm256_sub_ps,
+            _mm256_mul_ps,
+            _mm256_div_ps,
+            _mm256_sqrt_ps,
+            _mm256_xor_ps,
+            _mm256_cmp_ps,
+            _mm256_blendv_ps,
+            _mm256_movemask_ps
+        );
+    }
+
+    /// The sums of the lanes, in double precision, added in a fixed order.
+    pub fn total(&self) -> ([f64; 3], f64) {
+        let sum = |v: &[f32; NEAR_LANES]| {
+            let v = v.map(f64::from);
+            ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+        };
+        ([sum(&self.acc[0]), sum(&self.acc[1]), sum(&self.acc[2])], sum(&self.potential))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Positions, masses and softenings of 37 sources at separations from a
+    /// target at (0.1, 0.2, 0) on all three branches of the kernel.
+    fn columns() -> [Vec<f64>; 5] {
+        [
+            (0..37).map(|j| 0.013 * j as f64).collect(),
+            (0..37).map(|j| 0.3 - 0.007 * j as f64).collect(),
+            (0..37).map(|j| (j as f64 * 0.7).sin() * 0.05).collect(),
+            (0..37).map(|j| 1.0 + 0.1 * j as f64).collect(),
+            (0..37).map(|j| 0.02 + 0.001 * j as f64).collect(),
+        ]
+    }
+
     #[test]
     fn every_path_gives_the_same_bits() {
         // Separations on all three branches of the kernel, and r = 0.
-        let x: Vec<f64> = (0..37).map(|j| 0.013 * j as f64).collect();
-        let y: Vec<f64> = (0..37).map(|j| 0.3 - 0.007 * j as f64).collect();
-        let z: Vec<f64> = (0..37).map(|j| (j as f64 * 0.7).sin() * 0.05).collect();
-        let mass: Vec<f64> = (0..37).map(|j| 1.0 + 0.1 * j as f64).collect();
-        let softening: Vec<f64> = (0..37).map(|j| 0.02 + 0.001 * j as f64).collect();
+        let [x, y, z, mass, softening] = columns();
         let sources = SourceSlice { x: &x, y: &y, z: &z, mass: &mass, softening: &softening };
         let target = [0.1, 0.2, 0.0];
         let mut fast = PairSums::default();
@@ -209,6 +347,32 @@ mod tests {
         assert_eq!(fast.total(), scalar.total());
         let mut coincident = PairSums::default();
         coincident.add([x[3], y[3], z[3]], 0.03, sources);
+        let (acc, potential) = coincident.total();
+        assert!(acc.iter().all(|a| a.is_finite()) && potential.is_finite());
+    }
+
+    #[test]
+    fn single_precision_sums_agree_with_double_and_across_paths() {
+        let [x, y, z, mass, softening] = columns();
+        let sources = SourceSlice { x: &x, y: &y, z: &z, mass: &mass, softening: &softening };
+        let mut double = PairSums::default();
+        double.add([0.1, 0.2, 0.0], 0.03, sources);
+        let [xs, ys, zs, ms, es] =
+            columns().map(|c| c.iter().map(|&a| a as f32).collect::<Vec<f32>>());
+        let near_sources = NearSlice { x: &xs, y: &ys, z: &zs, mass: &ms, softening: &es };
+        let mut near = NearSums::default();
+        near.add([0.1, 0.2, 0.0], 0.03, near_sources);
+        let mut near_scalar = NearSums::default();
+        near_scalar.add_scalar([0.1, 0.2, 0.0], 0.03, near_sources);
+        assert_eq!(near.total(), near_scalar.total());
+        let (exact, near) = (double.total(), near.total());
+        let size = exact.0.iter().map(|a| a * a).sum::<f64>().sqrt();
+        for c in 0..3 {
+            assert!((near.0[c] - exact.0[c]).abs() < 1e-6 * size, "axis {c}");
+        }
+        assert!((near.1 - exact.1).abs() < 1e-6 * exact.1.abs());
+        let mut coincident = NearSums::default();
+        coincident.add([xs[3], ys[3], zs[3]], 0.03, near_sources);
         let (acc, potential) = coincident.total();
         assert!(acc.iter().all(|a| a.is_finite()) && potential.is_finite());
     }

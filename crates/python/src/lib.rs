@@ -25,6 +25,20 @@ use error::{to_py_err, InvalidArgumentError, NumericalError};
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// `mi_option_purge_delay`: its place in mimalloc.h's `mi_option_e` (the
+/// same in mimalloc 2 and 3; the Rust bindings name no constant for it).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+
+/// Keeps the memory freed between sub-steps for the next ones instead of
+/// handing it back to the system after 10 ms: a sub-step reuses nearly the
+/// same buffers, and every page returned is zeroed by the kernel when touched
+/// again (8 % of a base step of the 1e5 disk).
+fn keep_freed_memory() {
+    // SAFETY: setting an option is thread-safe and takes any value; -1 is
+    // mimalloc's "never purge".
+    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
+}
+
 /// Views an (N, 3) C-contiguous float64 array as N vectors without copying.
 fn as_points<'a>(array: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [[f64; 3]]> {
     let shape = array.shape();
@@ -371,6 +385,7 @@ fn default_thread_count() -> usize {
 
 #[pymodule]
 fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    keep_freed_memory();
     m.add("InvalidArgumentError", m.py().get_type::<InvalidArgumentError>())?;
     m.add("NumericalError", m.py().get_type::<NumericalError>())?;
     m.add_class::<simulation::Engine>()?;

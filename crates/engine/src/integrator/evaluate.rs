@@ -15,7 +15,7 @@ use super::{System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered};
+use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -27,8 +27,24 @@ use crate::tree::{Drifted, Fitted, Frame};
 /// in the usual sub-step).
 const SEARCH_RADIUS_PER_H: f64 = 2.2;
 
-/// Candidates for a neighbour list: slots and squared distances.
-type Candidates = Vec<(u32, f64)>;
+/// What the search of one leaf's active gas found: each particle's h and,
+/// one after another, the candidates for its neighbour list (slots and
+/// squared distances; particle i's end at `ends[i]`), unless some particle's
+/// n-th neighbour lay beyond its search radius (`complete` false).
+struct LeafFound {
+    h: Vec<f64>,
+    candidates: Vec<(u32, f64)>,
+    ends: Vec<usize>,
+    complete: bool,
+}
+
+impl LeafFound {
+    /// The candidates of the group's particle `i`.
+    fn candidates(&self, i: usize) -> &[(u32, f64)] {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        &self.candidates[start..self.ends[i]]
+    }
+}
 
 /// The particles near one leaf (`Gathered`), where the frame puts them, and
 /// the pick of those within reach of one particle of the leaf.
@@ -40,26 +56,38 @@ struct LeafSearch {
 }
 
 impl LeafSearch {
-    /// h of slot `s` of the leaf (half the distance to its k-th nearest
-    /// neighbour) and, when that neighbour lies within `radius`, the
-    /// candidates for its neighbour list; beyond, h from a widening search.
+    /// Adds to `found` h of slot `s` of the leaf (half the distance to its
+    /// k-th nearest neighbour) and, when that neighbour lies within
+    /// `radius`, the candidates for its neighbour list; beyond, h from a
+    /// widening search (and `found` is no longer complete).
     fn smoothing_and_candidates<F: Frame>(
         &mut self,
         frame: &F,
         s: usize,
         radius: f64,
         k: usize,
-    ) -> (f64, Option<Candidates>) {
+        found: &mut LeafFound,
+    ) {
         self.gathered.within_either_reach(frame.position(s), radius, &mut self.near);
-        self.distances.clear();
-        let inside = self.near.iter().filter(|&&(b, d2)| b as usize != s && d2 < radius * radius);
-        self.distances.extend(inside.map(|&(_, d2)| d2));
-        if radius > 0.0 && self.distances.len() >= k {
-            let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
-            (0.5 * kth.sqrt(), Some(self.near.clone()))
-        } else {
-            (0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances), None)
+        // The squared distances within `radius`, the particle itself left
+        // out, compacted without a branch.
+        self.distances.resize(self.near.len(), 0.0);
+        let mut inside = 0;
+        for &(b, d2) in &self.near {
+            self.distances[inside] = d2;
+            inside += (b as usize != s && d2 < radius * radius) as usize;
         }
+        self.distances.truncate(inside);
+        let h = if radius > 0.0 && inside >= k {
+            let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
+            found.candidates.extend_from_slice(&self.near);
+            0.5 * kth.sqrt()
+        } else {
+            found.complete = false;
+            0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances)
+        };
+        found.h.push(h);
+        found.ends.push(found.candidates.len());
     }
 }
 
@@ -171,7 +199,7 @@ impl System {
         t: f64,
         gas: &[u32],
         fitted: bool,
-        neighbours: &[Vec<u32>],
+        neighbours: &NeighbourLists,
     ) {
         let mut p = std::mem::take(&mut self.prediction);
         p.begin(self.gas.len());
@@ -181,7 +209,7 @@ impl System {
         }
         let g = &self.gas;
         with_frame!(self, t, fitted, frame => {
-            for &b in gas.iter().chain(neighbours.iter().flatten()) {
+            for &b in gas.iter().chain(neighbours.members()) {
                 let b = b as usize;
                 if p.stamp[b] != p.current {
                     p.stamp[b] = p.current;
@@ -241,7 +269,7 @@ impl System {
     /// by a widening search, and then every list is gathered anew with the
     /// new h (two walks per particle, as without this shortcut). Either way
     /// the lists and h are the same bits.
-    fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> Vec<Vec<u32>> {
+    fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> NeighbourLists {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
         let previous = &self.gas_fields.h;
@@ -252,26 +280,28 @@ impl System {
         let groups: Vec<&[u32]> = gas
             .chunk_by(|&a, &b| tree.leaf_of_slot[a as usize] == tree.leaf_of_slot[b as usize])
             .collect();
-        let found: Vec<(f64, Option<Candidates>)> = with_frame!(self, t, fitted, frame => groups
+        let found: Vec<LeafFound> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
             .map_init(LeafSearch::default, |search, group| {
                 let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
                 search.gathered.gather(frame, leaf, group_reach, scale, previous, reach_max);
-                group
-                    .iter()
-                    .map(|&s| {
-                        let radius = SEARCH_RADIUS_PER_H * previous[s as usize];
-                        search.smoothing_and_candidates(frame, s as usize, radius, k)
-                    })
-                    .collect::<Vec<_>>()
+                let mut found = LeafFound {
+                    h: Vec::with_capacity(group.len()),
+                    candidates: Vec::new(),
+                    ends: Vec::with_capacity(group.len()),
+                    complete: true,
+                };
+                for &s in *group {
+                    let radius = SEARCH_RADIUS_PER_H * previous[s as usize];
+                    search.smoothing_and_candidates(frame, s as usize, radius, k, &mut found);
+                }
+                found
             })
-            .flatten()
             .collect());
-        let mut complete = true;
-        for (&s, (h, candidates)) in gas.iter().zip(&found) {
-            complete &= candidates.is_some();
+        let complete = found.iter().all(|leaf| leaf.complete);
+        for (&s, h) in gas.iter().zip(found.iter().flat_map(|leaf| &leaf.h)) {
             self.gas_fields.h[s as usize] = *h;
             for id in self.tree.ancestors(s as usize) {
                 if self.reach_max[id] >= 2.0 * h {
@@ -282,27 +312,31 @@ impl System {
         }
         let h = &self.gas_fields.h;
         let reach_max = &self.reach_max;
-        let lists = with_frame!(self, t, fitted, frame => found
-            .into_par_iter()
-            .zip(gas)
-            .map_init(Vec::new, |near, ((_, candidates), &s)| {
-                let s = s as usize;
-                match candidates {
-                    Some(list) if complete => {
-                        let mut within = Vec::with_capacity(list.len());
-                        within.extend(list.into_iter().filter_map(|(b, d2)| {
+        let by_leaf: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
+            .par_iter()
+            .zip(&groups)
+            .map_init(Vec::new, |near, (found, group)| {
+                let mut lists = NeighbourLists::default();
+                for (i, &s) in group.iter().enumerate() {
+                    let s = s as usize;
+                    if complete {
+                        lists.push_kept(found.candidates(i), |(b, _)| b, |(b, d2)| {
                             let reach = 2.0 * h[s].max(h[b as usize]);
-                            (d2 < reach * reach).then_some(b)
-                        }));
-                        within
-                    }
-                    _ => {
+                            d2 < reach * reach
+                        });
+                    } else {
                         mutual_ball(frame, s, h, reach_max, near);
-                        near.iter().map(|&(b, _)| b).collect()
+                        lists.push_kept(near, |(b, _)| b, |_| true);
                     }
                 }
+                lists
             })
             .collect());
+        let mut lists = std::mem::take(&mut self.neighbours);
+        lists.clear();
+        for leaf in &by_leaf {
+            lists.append(leaf);
+        }
         self.profile.neighbours_s += start.elapsed().as_secs_f64();
         lists
     }
@@ -314,7 +348,7 @@ impl System {
         t: f64,
         gas: &[u32],
         body_positions: &[[f64; 3]],
-        neighbours: &[Vec<u32>],
+        neighbours: &NeighbourLists,
     ) {
         let start = Instant::now();
         let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
@@ -323,10 +357,10 @@ impl System {
         let view = self.prepared();
         let rows: Vec<DensityRow> = gas
             .par_iter()
-            .zip(neighbours)
-            .map(|(&s, list)| {
+            .enumerate()
+            .map(|(i, &s)| {
                 let s = s as usize;
-                let [rho, div_v, curl_v] = density_at(&view, s, list);
+                let [rho, div_v, curl_v] = density_at(&view, s, neighbours.get(i));
                 let x = view.position(s);
                 let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
                 let thermal = if adiabatic {
@@ -404,7 +438,7 @@ impl System {
         gas: &[u32],
         fitted: bool,
         body_positions: &[[f64; 3]],
-        neighbours: &[Vec<u32>],
+        neighbours: &NeighbourLists,
     ) {
         let start = Instant::now();
         let mut tree_field = std::mem::take(&mut self.gravity_out);
@@ -435,8 +469,8 @@ impl System {
         let view = self.prepared();
         let rows: Vec<([f64; 3], f64, f64)> = gas
             .par_iter()
-            .zip(neighbours)
-            .map(|(&s, list)| force_on(&view, s as usize, list, state, sph, adiabatic))
+            .enumerate()
+            .map(|(i, &s)| force_on(&view, s as usize, neighbours.get(i), state, sph, adiabatic))
             .collect();
         for (k, &s) in gas.iter().enumerate() {
             let s = s as usize;

@@ -37,6 +37,7 @@ use crate::ensure_argument;
 use crate::eos::{Cooling, Eos};
 use crate::error::{EngineError, Result};
 use crate::gravity::check_theta;
+use crate::neighbours::NeighbourLists;
 use crate::particles::PointMasses;
 use crate::sph::SphParams;
 use crate::timestep::{
@@ -202,7 +203,7 @@ pub struct System {
     by_rung: Vec<Vec<u32>>,
     gravity_out: Vec<([f64; 3], f64)>,
     /// Neighbour lists of the gas evaluated last, in the order it was given.
-    neighbours: Vec<Vec<u32>>,
+    neighbours: NeighbourLists,
     prediction: evaluate::Prediction,
 }
 
@@ -341,7 +342,7 @@ impl System {
             reach_max: Vec::new(),
             by_rung,
             gravity_out: Vec::new(),
-            neighbours: Vec::new(),
+            neighbours: NeighbourLists::default(),
             prediction: evaluate::Prediction::default(),
         })
     }
@@ -442,7 +443,7 @@ impl System {
         for i in 0..self.bodies.len() {
             self.bodies.reference_time[i] = 0.0;
         }
-        self.open_steps(0.0, &all_gas, &all_bodies);
+        self.open_steps(0.0, &all_gas, &all_bodies, None);
         self.rebuild(0.0);
         self.index_rungs();
         let mut tick = 0u64;
@@ -467,10 +468,10 @@ impl System {
                 active = self.active_gas(shallowest);
             }
             self.evaluate(t, &active, &active_bodies, full)?;
-            self.close_steps(t, &active, &active_bodies);
+            let closing = self.close_steps(t, &active, &active_bodies);
             self.assign_rungs(tick, &active, &active_bodies);
             if !last {
-                self.open_steps(t, &active, &active_bodies);
+                self.open_steps(t, &active, &active_bodies, Some(&closing));
             }
             let start = Instant::now();
             for list in &mut self.by_rung[shallowest as usize..] {
@@ -514,10 +515,10 @@ impl System {
         }
     }
 
-    /// Kicks by `fraction` of each particle's step: velocities, and the
-    /// internal energy of adiabatic gas (with cooling and the cap). Returns
-    /// nothing; the gas kicks are reported to the drifting tree.
-    fn kick(&mut self, t: f64, gas: &[u32], bodies: &[usize], notify_tree: bool) {
+    /// Kicks by half of each particle's step: velocities, and the internal
+    /// energy of adiabatic gas (with cooling and the cap). Returns the
+    /// velocity change of each gas particle, in the order given.
+    fn kick(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
         let base = self.numerics.base_step;
         let two_d = self.physics.two_d;
         let centre = self.star_position(t);
@@ -527,6 +528,7 @@ impl System {
             Eos::Adiabatic { gamma } | Eos::AdiabaticCapped { gamma, .. } => gamma,
             _ => 5.0 / 3.0,
         };
+        let mut kicks = Vec::with_capacity(gas.len());
         for &s in gas {
             let s = s as usize;
             let half = 0.5 * rung_step(base, self.gas.rung[s]);
@@ -536,10 +538,7 @@ impl System {
             for c in 0..3 {
                 v[c] += dv[c];
             }
-            let v_new = *v;
-            if notify_tree {
-                self.drift.kick(&self.tree, s, dv, v_new, t);
-            }
+            kicks.push(dv);
             if adiabatic {
                 let x = self.gas.position_at(s, t);
                 let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
@@ -567,13 +566,23 @@ impl System {
                 v[2] += a[2] * half;
             }
         }
+        kicks
     }
 
     /// Opening half kicks at `t`: the particles start a step of their rung.
-    fn open_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) {
+    /// `closing`: the velocity changes of their closing half kicks at `t`
+    /// (`close_steps`), reported to the drifting tree with these as one
+    /// kick; None at the start of a base step, where the tree is rebuilt.
+    fn open_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize], closing: Option<&[[f64; 3]]>) {
         let start = Instant::now();
-        let notify = t > 0.0;
-        self.kick(t, gas, bodies, notify);
+        let opening = self.kick(t, gas, bodies);
+        if let Some(closing) = closing {
+            for ((&s, close), open) in gas.iter().zip(closing).zip(opening) {
+                let s = s as usize;
+                let dv = [close[0] + open[0], close[1] + open[1], close[2] + open[2]];
+                self.drift.kick(&self.tree, s, dv, self.gas.velocity[s], t);
+            }
+        }
         for &s in gas {
             self.gas.kick_time[s as usize] = t;
         }
@@ -584,7 +593,10 @@ impl System {
     }
 
     /// Closing half kicks at `t`: the particles end their step there.
-    fn close_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) {
+    /// Returns the gas particles' velocity changes (`open_steps` reports
+    /// them to the drifting tree; after the last sub-step of a base step the
+    /// tree is rebuilt instead).
+    fn close_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
         let start = Instant::now();
         for &s in gas {
             let s = s as usize;
@@ -595,8 +607,9 @@ impl System {
             self.bodies.position[k] = self.bodies.position_at(k, t);
             self.bodies.reference_time[k] = t;
         }
-        self.kick(t, gas, bodies, true);
+        let kicks = self.kick(t, gas, bodies);
         self.profile.bookkeeping_s += start.elapsed().as_secs_f64();
+        kicks
     }
 
     /// New rungs at `tick` from the criteria of SPEC §6, the neighbour
