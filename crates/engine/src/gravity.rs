@@ -262,7 +262,7 @@ impl Sources {
     }
 
     fn range(&self, a: usize, b: usize) -> NearSlice<'_> {
-        NearSlice {
+        SourceSlice {
             x: &self.x,
             y: &self.y,
             z: &self.z,

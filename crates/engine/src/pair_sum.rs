@@ -15,18 +15,25 @@ pub const LANES: usize = 4;
 
 /// A run of sources in structure-of-arrays form: positions (AU), masses
 /// (Msun), softening lengths (AU).
-#[derive(Clone, Copy)]
-pub struct SourceSlice<'a> {
-    pub x: &'a [f64],
-    pub y: &'a [f64],
-    pub z: &'a [f64],
-    pub mass: &'a [f64],
-    pub softening: &'a [f64],
+pub struct SourceSlice<'a, T = f64> {
+    pub x: &'a [T],
+    pub y: &'a [T],
+    pub z: &'a [T],
+    pub mass: &'a [T],
+    pub softening: &'a [T],
 }
 
-impl<'a> SourceSlice<'a> {
+// Copy for every T (a derive would ask T: Copy of the slices' elements).
+impl<T> Clone for SourceSlice<'_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SourceSlice<'_, T> {}
+
+impl<'a, T> SourceSlice<'a, T> {
     /// Entries `a..b`.
-    pub fn range(&self, a: usize, b: usize) -> SourceSlice<'a> {
+    pub fn range(&self, a: usize, b: usize) -> SourceSlice<'a, T> {
         SourceSlice {
             x: &self.x[a..b],
             y: &self.y[a..b],
@@ -204,34 +211,10 @@ impl PairSums {
 }
 
 /// Sources in single precision, positions relative to a common centre
-/// (AU), masses (Msun), softening lengths (AU): the near field of the tree
-/// walk, where pairs are close and single precision (relative error ~1e-7
-/// per pair, ~1e-6 on a sum) lies far below the tree's own errors.
-#[derive(Clone, Copy)]
-pub struct NearSlice<'a> {
-    pub x: &'a [f32],
-    pub y: &'a [f32],
-    pub z: &'a [f32],
-    pub mass: &'a [f32],
-    pub softening: &'a [f32],
-}
-
-impl<'a> NearSlice<'a> {
-    /// Entries `a..b`.
-    pub fn range(&self, a: usize, b: usize) -> NearSlice<'a> {
-        NearSlice {
-            x: &self.x[a..b],
-            y: &self.y[a..b],
-            z: &self.z[a..b],
-            mass: &self.mass[a..b],
-            softening: &self.softening[a..b],
-        }
-    }
-
-    fn len(&self) -> usize {
-        self.x.len()
-    }
-}
+/// (AU): the near field of the tree walk, where pairs are close and single
+/// precision (relative error ~1e-7 per pair, ~1e-6 on a sum) lies far below
+/// the tree's own errors.
+pub type NearSlice<'a> = SourceSlice<'a, f32>;
 
 /// Number of partial sums of `NearSums`: eight f32 fill one AVX register.
 pub const NEAR_LANES: usize = 8;
@@ -359,7 +342,7 @@ mod tests {
         double.add([0.1, 0.2, 0.0], 0.03, sources);
         let [xs, ys, zs, ms, es] =
             columns().map(|c| c.iter().map(|&a| a as f32).collect::<Vec<f32>>());
-        let near_sources = NearSlice { x: &xs, y: &ys, z: &zs, mass: &ms, softening: &es };
+        let near_sources = SourceSlice { x: &xs, y: &ys, z: &zs, mass: &ms, softening: &es };
         let mut near = NearSums::default();
         near.add([0.1, 0.2, 0.0], 0.03, near_sources);
         let mut near_scalar = NearSums::default();
