@@ -81,6 +81,14 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// The fewest accepted cells left at the end of a walk step that are still
+/// translated together in the vector lanes (the others one by one): a full
+/// set of lanes costs less than two cells taken singly.
+const MIN_CELLS_IN_LANES: usize = 2;
+
+/// The moments of an empty cell, for the unused lanes of a translation.
+static NO_MOMENTS: [f32; N_MOMENTS] = [0.0; N_MOMENTS];
+
 /// Nodes at least this large are split between threads.
 const PARALLEL_MIN_PARTICLES: usize = 4096;
 
@@ -135,7 +143,7 @@ impl<F: Frame> Walk<'_, F> {
                 pending[n_pending] = (s_id, r);
                 n_pending += 1;
                 if n_pending == LANES {
-                    let moments = pending.map(|(id, _)| &tree.moments[id as usize]);
+                    let moments = pending.map(|(id, _)| &tree.moments_single[id as usize]);
                     local_add_cells(&mut lanes, moments, pending.map(|(_, r)| r));
                     n_pending = 0;
                 }
@@ -153,8 +161,21 @@ impl<F: Frame> Walk<'_, F> {
                 kept.push(s_id);
             }
         }
-        for &(id, r) in &pending[..n_pending] {
-            local_add_cell(&mut local, &tree.moments[id as usize], r);
+        if n_pending >= MIN_CELLS_IN_LANES {
+            // The lanes left over hold empty cells, whose translations add zeros.
+            let moments = std::array::from_fn(|i| {
+                if i < n_pending {
+                    &tree.moments_single[pending[i].0 as usize]
+                } else {
+                    &NO_MOMENTS
+                }
+            });
+            let r = std::array::from_fn(|i| pending[if i < n_pending { i } else { 0 }].1);
+            local_add_cells(&mut lanes, moments, r);
+        } else {
+            for &(id, r) in &pending[..n_pending] {
+                local_add_cell(&mut local, &tree.moments[id as usize], r);
+            }
         }
         local_add_lanes(&mut local, &lanes);
         if is_group {

@@ -32,10 +32,10 @@ use std::ops::{Add, Mul, Neg, Sub};
 // (L2L), local_gradient.
 include!(concat!(env!("OUT_DIR"), "/multipole_terms.rs"));
 
-/// Numbers the moment-to-local step runs on: one f64, or `LANES` of them
-/// side by side (one cell each), which the compiler turns into vector
+/// Numbers the moment-to-local step runs on: one f64, or `LANES` f32 side
+/// by side (one cell each), which the compiler turns into vector
 /// instructions. Every operation is the same on each lane, so a cell gets
-/// the same bits either way.
+/// the same bits in portable lanes and in AVX registers.
 pub trait Real:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
 {
@@ -61,11 +61,14 @@ impl Real for f64 {
 }
 
 /// Cells translated at once by `local_add_cells`.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
-/// `LANES` numbers, one per cell.
+/// `LANES` numbers in single precision, one per cell: eight fill an AVX
+/// register. Single precision is ample for the translations of accepted
+/// cells (rounding ~1e-7 of each, against truncation errors ~1e-4); the
+/// expansions they add up to are kept in f64.
 #[derive(Clone, Copy)]
-pub struct Lanes(pub [f64; LANES]);
+pub struct Lanes(pub [f32; LANES]);
 
 macro_rules! lanewise {
     ($trait:ident, $method:ident, $op:tt) => {
@@ -93,11 +96,11 @@ impl Neg for Lanes {
 impl Real for Lanes {
     #[inline(always)]
     fn splat(x: f64) -> Lanes {
-        Lanes([x; LANES])
+        Lanes([x as f32; LANES])
     }
     #[inline(always)]
     fn sqrt(self) -> Lanes {
-        Lanes(self.0.map(f64::sqrt))
+        Lanes(self.0.map(f32::sqrt))
     }
     #[inline(always)]
     fn recip(self) -> Lanes {
@@ -150,11 +153,11 @@ pub fn local_add_cell(local: &mut Local, moments: &Moments, r: [f64; 3]) {
 
 /// The fields of `LANES` cells at once, each in its own lane of `local`
 /// (the sum over lanes, times 1/l!, is the expansion: `local_add_lanes`);
-/// `r[i]` = z − c of cell i.
+/// `moments[i]` those of cell i rounded to f32, `r[i]` = z − c.
 #[inline]
 pub fn local_add_cells(
     local: &mut [Lanes; N_MOMENTS],
-    moments: [&Moments; LANES],
+    moments: [&[f32; N_MOMENTS]; LANES],
     r: [[f64; 3]; LANES],
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -171,11 +174,12 @@ pub fn local_add_cells(
 #[target_feature(enable = "avx")]
 unsafe fn local_add_cells_avx(
     local: &mut [Lanes; N_MOMENTS],
-    moments: [&Moments; LANES],
+    moments: [&[f32; N_MOMENTS]; LANES],
     r: [[f64; 3]; LANES],
 ) {
     use avx::AvxLanes;
-    let r = std::array::from_fn(|axis| AvxLanes::gather(std::array::from_fn(|i| r[i][axis])));
+    let r =
+        std::array::from_fn(|axis| AvxLanes::gather(std::array::from_fn(|i| r[i][axis] as f32)));
     let m: [AvxLanes; N_MOMENTS] =
         std::array::from_fn(|k| AvxLanes::gather(std::array::from_fn(|i| moments[i][k])));
     let a = taylor_coefficients::<AvxLanes>(r);
@@ -186,7 +190,7 @@ unsafe fn local_add_cells_avx(
     }
 }
 
-/// Four f64 lanes in one AVX register, for `local_add_cells_avx`.
+/// Eight f32 lanes in one AVX register, for `local_add_cells_avx`.
 #[cfg(target_arch = "x86_64")]
 mod avx {
     use super::{Lanes, Real};
@@ -196,13 +200,13 @@ mod avx {
     /// Only made inside `local_add_cells_avx`, which runs once AVX has been
     /// detected: that is what makes every intrinsic below sound to call.
     #[derive(Clone, Copy)]
-    pub(super) struct AvxLanes(__m256d);
+    pub(super) struct AvxLanes(__m256);
 
     impl AvxLanes {
         #[inline(always)]
-        pub(super) fn gather(values: [f64; 4]) -> AvxLanes {
+        pub(super) fn gather(values: [f32; 8]) -> AvxLanes {
             // SAFETY: see the type's docs.
-            AvxLanes(unsafe { _mm256_loadu_pd(values.as_ptr()) })
+            AvxLanes(unsafe { _mm256_loadu_ps(values.as_ptr()) })
         }
         #[inline(always)]
         pub(super) fn load(lanes: &Lanes) -> AvxLanes {
@@ -210,8 +214,8 @@ mod avx {
         }
         #[inline(always)]
         pub(super) fn store(self, lanes: &mut Lanes) {
-            // SAFETY: see the type's docs; `lanes` holds four f64.
-            unsafe { _mm256_storeu_pd(lanes.0.as_mut_ptr(), self.0) }
+            // SAFETY: see the type's docs; `lanes` holds eight f32.
+            unsafe { _mm256_storeu_ps(lanes.0.as_mut_ptr(), self.0) }
         }
     }
 
@@ -227,16 +231,16 @@ mod avx {
             }
         };
     }
-    avx_op!(Add, add, _mm256_add_pd);
-    avx_op!(Sub, sub, _mm256_sub_pd);
-    avx_op!(Mul, mul, _mm256_mul_pd);
+    avx_op!(Add, add, _mm256_add_ps);
+    avx_op!(Sub, sub, _mm256_sub_ps);
+    avx_op!(Mul, mul, _mm256_mul_ps);
 
     impl Neg for AvxLanes {
         type Output = AvxLanes;
         #[inline(always)]
         fn neg(self) -> AvxLanes {
             // SAFETY: see the type's docs. Flipping the sign bit is what `-x` does.
-            AvxLanes(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+            AvxLanes(unsafe { _mm256_xor_ps(self.0, _mm256_set1_ps(-0.0)) })
         }
     }
 
@@ -244,17 +248,17 @@ mod avx {
         #[inline(always)]
         fn splat(x: f64) -> AvxLanes {
             // SAFETY: see the type's docs.
-            AvxLanes(unsafe { _mm256_set1_pd(x) })
+            AvxLanes(unsafe { _mm256_set1_ps(x as f32) })
         }
         #[inline(always)]
         fn sqrt(self) -> AvxLanes {
             // SAFETY: see the type's docs.
-            AvxLanes(unsafe { _mm256_sqrt_pd(self.0) })
+            AvxLanes(unsafe { _mm256_sqrt_ps(self.0) })
         }
         #[inline(always)]
         fn recip(self) -> AvxLanes {
             // SAFETY: see the type's docs.
-            AvxLanes(unsafe { _mm256_div_pd(_mm256_set1_pd(1.0), self.0) })
+            AvxLanes(unsafe { _mm256_div_ps(_mm256_set1_ps(1.0), self.0) })
         }
     }
 }
@@ -262,10 +266,10 @@ mod avx {
 #[inline(always)]
 fn local_add_cells_any(
     local: &mut [Lanes; N_MOMENTS],
-    moments: [&Moments; LANES],
+    moments: [&[f32; N_MOMENTS]; LANES],
     r: [[f64; 3]; LANES],
 ) {
-    let r = std::array::from_fn(|axis| Lanes(std::array::from_fn(|i| r[i][axis])));
+    let r = std::array::from_fn(|axis| Lanes(std::array::from_fn(|i| r[i][axis] as f32)));
     let m: [Lanes; N_MOMENTS] =
         std::array::from_fn(|k| Lanes(std::array::from_fn(|i| moments[i][k])));
     let a = taylor_coefficients::<Lanes>(r);
@@ -277,8 +281,9 @@ fn local_add_cells_any(
 #[inline]
 pub fn local_add_lanes(local: &mut Local, lanes: &[Lanes; N_MOMENTS]) {
     for ((coefficient, lane), inverse) in local.iter_mut().zip(lanes).zip(&INVERSE_FACTORIAL) {
-        let [a, b, c, d] = lane.0;
-        *coefficient += ((a + b) + (c + d)) * inverse;
+        let v = lane.0.map(f64::from);
+        *coefficient +=
+            (((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))) * inverse;
     }
 }
 
@@ -368,7 +373,7 @@ mod tests {
 
     #[test]
     fn cells_in_lanes_give_the_sum_of_their_translations() {
-        // Four cells of three particles each, around different centres.
+        // LANES cells of three particles each, around different centres.
         let cells: Vec<(Moments, [f64; 3])> = (0..LANES)
             .map(|c| {
                 let com = [3.0 + c as f64, -2.0 * c as f64, 0.5];
@@ -384,18 +389,20 @@ mod tests {
         let z = [-1.0, 0.5, 0.2];
         let r: [[f64; 3]; LANES] =
             std::array::from_fn(|c| std::array::from_fn(|i| z[i] - cells[c].1[i]));
-        let moments: [&Moments; LANES] = std::array::from_fn(|c| &cells[c].0);
         let mut one_by_one = [0.0; N_MOMENTS];
-        for c in 0..LANES {
-            local_add_cell(&mut one_by_one, moments[c], r[c]);
+        for (cell, r) in cells.iter().zip(&r) {
+            local_add_cell(&mut one_by_one, &cell.0, *r);
         }
+        let single: Vec<[f32; N_MOMENTS]> = cells.iter().map(|c| c.0.map(|x| x as f32)).collect();
+        let moments: [&[f32; N_MOMENTS]; LANES] = std::array::from_fn(|c| &single[c]);
         let mut lanes = [Lanes::splat(0.0); N_MOMENTS];
         local_add_cells(&mut lanes, moments, r);
         let mut together = [0.0; N_MOMENTS];
         local_add_lanes(&mut together, &lanes);
         let scale = one_by_one.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         for (a, b) in together.iter().zip(&one_by_one) {
-            assert!((a - b).abs() <= 1e-14 * scale, "{a} against {b}");
+            // Single precision: rounding of order 1e-7 of the largest term.
+            assert!((a - b).abs() <= 2e-6 * scale, "{a} against {b}");
         }
         let mut portable = [Lanes::splat(0.0); N_MOMENTS];
         local_add_cells_any(&mut portable, moments, r);

@@ -330,7 +330,10 @@ impl Gathered {
         }
     }
 
-    /// The scan four at a time; returns how many entries it covered.
+    /// The scan four at a time, without a branch per group (whether a
+    /// candidate is in reach is a coin toss the predictor loses: each is
+    /// written and the count advanced by its test); returns how many
+    /// entries it covered.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn within_either_reach_avx(
@@ -341,9 +344,12 @@ impl Gathered {
     ) -> usize {
         use std::arch::x86_64::*;
         let whole = self.slots.len() / 4 * 4;
+        out.reserve(whole);
+        let room = out.as_mut_ptr();
         let (x0, x1, x2) = (_mm256_set1_pd(x[0]), _mm256_set1_pd(x[1]), _mm256_set1_pd(x[2]));
         let radius2 = _mm256_set1_pd(radius2);
         let mut d2 = [0.0; 4];
+        let mut kept = 0;
         for j in (0..whole).step_by(4) {
             // SAFETY: j + 4 <= whole <= the length of every column.
             let column = |c: &[f64]| unsafe { _mm256_loadu_pd(c.as_ptr().add(j)) };
@@ -355,16 +361,16 @@ impl Gathered {
                 _mm256_mul_pd(dz, dz),
             );
             let limit = _mm256_max_pd(radius2, column(&self.reach2));
-            let mut inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ));
-            if inside != 0 {
-                _mm256_storeu_pd(d2.as_mut_ptr(), squared);
-                while inside != 0 {
-                    let lane = inside.trailing_zeros() as usize;
-                    out.push((self.slots[j + lane], d2[lane]));
-                    inside &= inside - 1;
-                }
+            let inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ)) as usize;
+            _mm256_storeu_pd(d2.as_mut_ptr(), squared);
+            for (lane, &d2) in d2.iter().enumerate() {
+                // SAFETY: kept <= j + lane < whole, within the capacity reserved.
+                unsafe { room.add(kept).write((self.slots[j + lane], d2)) };
+                kept += (inside >> lane) & 1;
             }
         }
+        // SAFETY: the first `kept` entries have just been written.
+        unsafe { out.set_len(kept) };
         whole
     }
 }

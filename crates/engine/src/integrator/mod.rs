@@ -644,6 +644,7 @@ impl System {
             })
             .collect();
         let neighbour_rungs = self.neighbour_rung_max(gas);
+        let logging = self.rung_log.is_some();
         let mut changes = Vec::new();
         for (k, &s) in gas.iter().enumerate() {
             let s = s as usize;
@@ -653,7 +654,9 @@ impl System {
             }
             let limited = needed.max(neighbour_rungs[k].saturating_sub(2));
             let new = limited.max(shallowest);
-            changes.push((self.gas.id[s], self.gas.rung[s], new, limits[k]));
+            if logging {
+                changes.push((self.gas.id[s], self.gas.rung[s], new, limits[k]));
+            }
             self.gas.rung[s] = new;
         }
         // The star last: it takes at least the deepest rung of the planets,
@@ -675,7 +678,9 @@ impl System {
                 needed = self.bodies.rung[1..].iter().copied().fold(needed, u8::max);
             }
             let new = needed.max(shallowest);
-            changes.push((self.bodies.id[k], self.bodies.rung[k], new, limit));
+            if logging {
+                changes.push((self.bodies.id[k], self.bodies.rung[k], new, limit));
+            }
             self.bodies.rung[k] = new;
         }
         if let Some(log) = &mut self.rung_log {

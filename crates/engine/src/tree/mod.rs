@@ -15,7 +15,7 @@ mod properties;
 pub use active::ActiveMarks;
 pub use frame::{Drift, Drifted, Fitted, Frame};
 
-use crate::multipole::Moments;
+use crate::multipole::{Moments, N_MOMENTS};
 use crate::particles::PointMasses;
 
 /// Default number of particles per leaf (bucket): twice the reference code's
@@ -76,6 +76,9 @@ pub struct Tree {
     pub nodes: Vec<Node>,
     /// Multipole moments of each node about its centre of mass.
     pub moments: Vec<Moments>,
+    /// The same moments rounded to single precision, as the vector
+    /// translations of the gravity walk read them.
+    pub moments_single: Vec<[f32; N_MOMENTS]>,
     /// Node indices of the leaves, in slot order.
     pub leaves: Vec<u32>,
     /// Parent of each node (the root's is 0, itself).
@@ -96,6 +99,7 @@ impl Tree {
         let mut tree = Tree {
             nodes: order.nodes,
             moments: Vec::new(),
+            moments_single: Vec::new(),
             leaves: Vec::new(),
             parent: Vec::new(),
             leaf_of_slot: Vec::new(),

@@ -2,6 +2,8 @@
 //! Leaves are computed from their particles, inner nodes from their
 //! children, the two halves of large subtrees in parallel.
 
+use rayon::prelude::*;
+
 use super::{Node, Tree};
 use crate::multipole::{moments_add_particle, moments_add_shifted, Moments, N_MOMENTS};
 
@@ -70,6 +72,7 @@ pub(super) fn compute(tree: &mut Tree) {
         subtree_properties(tree, &mut nodes, &mut moments, 0);
     }
     tree.nodes = nodes;
+    tree.moments_single = moments.par_iter().map(|m| m.map(|x| x as f32)).collect();
     tree.moments = moments;
 }
 
