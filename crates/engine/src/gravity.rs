@@ -16,8 +16,8 @@
 //! their bounds (median 8e-5 and 99th percentile 7e-4 at N = 1e4, 5e-5 and
 //! 5e-4 at 1e5): more accurate than a quadrupole tree at the same θ, at
 //! fewer pair sums than a lower order at a stricter angle. Accepted cells
-//! are translated four at a time, side by side in vector lanes. It further
-//! needs every
+//! are translated eight at a time, side by side in single-precision vector
+//! lanes (see `multipole::Lanes`). It further needs every
 //! pair S stands for to lie beyond the softening reach 2ε_ab (so the
 //! Newtonian expansion is exact in form) and S to hold at least
 //! `MIN_CELL_PARTICLES`. Otherwise the larger of the two is split: S is
@@ -26,8 +26,9 @@
 //! opened down to leaves, which are summed pair by pair (in single
 //! precision, positions relative to the group: the pairs are near, and the
 //! rounding, ~1e-6 of their pull, lies far below the truncation errors of
-//! the expansions; the local expansions stay in double precision), and the local
-//! expansion, shifted down the tree, is evaluated at each particle. Far
+//! the expansions; the local expansions stay in double precision), and
+//! the local expansion, shifted down the tree, is evaluated at each
+//! particle. Far
 //! fields are thus shared by all the targets below the node that accepted
 //! them, and the cost grows as N rather than N log N.
 //!

@@ -393,3 +393,32 @@ fn near_leaf<F: Frame>(
         out.extend(node.start..node.end);
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::NeighbourLists;
+
+    #[test]
+    fn lists_stored_one_after_another_read_back_as_pushed() {
+        // Candidates (slot, squared distance), kept below 1.0; one list empty.
+        let candidates: [&[(u32, f64)]; 3] =
+            [&[(3, 0.5), (4, 1.5), (9, 0.25)], &[(1, 2.0)], &[(2, 0.0), (5, 0.999), (6, 1.0)]];
+        let expected: Vec<Vec<u32>> = candidates
+            .iter()
+            .map(|list| list.iter().filter(|c| c.1 < 1.0).map(|c| c.0).collect())
+            .collect();
+        let (mut first, mut second) = (NeighbourLists::default(), NeighbourLists::default());
+        first.push_kept(candidates[0], |c| c.0, |c| c.1 < 1.0);
+        for list in &candidates[1..] {
+            second.push_kept(list, |c| c.0, |c| c.1 < 1.0);
+        }
+        let mut all = NeighbourLists::default();
+        all.append(&first);
+        all.append(&second);
+        assert_eq!(all.len(), 3);
+        assert_eq!(all.iter().map(<[u32]>::to_vec).collect::<Vec<_>>(), expected);
+        assert_eq!(all.members(), expected.concat().as_slice());
+        all.clear();
+        assert!(all.is_empty() && all.members().is_empty());
+    }
+}
