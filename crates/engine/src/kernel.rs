@@ -74,6 +74,7 @@ pub trait PairReal:
 {
     /// A constant, rounded to this type.
     fn of(x: f64) -> Self;
+    fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
 }
 
@@ -81,6 +82,10 @@ impl PairReal for f64 {
     #[inline(always)]
     fn of(x: f64) -> f64 {
         x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
     }
     #[inline(always)]
     fn sqrt(self) -> f64 {
@@ -92,6 +97,10 @@ impl PairReal for f32 {
     #[inline(always)]
     fn of(x: f64) -> f32 {
         x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
     }
     #[inline(always)]
     fn sqrt(self) -> f32 {

@@ -8,7 +8,7 @@
 //! `kernel::softened_pair`, so the results are the same bits on every path,
 //! and every sum is added in a fixed order whatever the number of threads.
 
-use crate::kernel::softened_pair;
+use crate::kernel::{softened_pair, PairReal};
 
 /// Number of partial sums.
 pub const LANES: usize = 4;
@@ -135,46 +135,82 @@ macro_rules! avx_pair_loop {
     }};
 }
 
-/// Running sums of acceleration (G = 1) and potential at one target.
-#[derive(Default)]
-pub struct PairSums {
-    acc: [[f64; LANES]; 3],
-    potential: [f64; LANES],
+/// Running sums of acceleration (G = 1) and potential at one target, in
+/// `L` lanes of `T`.
+pub struct LaneSums<T, const L: usize> {
+    acc: [[T; L]; 3],
+    potential: [T; L],
 }
 
-impl PairSums {
+impl<T: PairReal, const L: usize> Default for LaneSums<T, L> {
+    fn default() -> Self {
+        LaneSums { acc: [[T::of(0.0); L]; 3], potential: [T::of(0.0); L] }
+    }
+}
+
+/// The vector path of a kind of lane sums (an AVX register of them).
+trait VectorPath<T> {
+    /// Adds the pull of `s`, a multiple of the lane count long.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn add_avx(&mut self, x: [T; 3], eps: T, s: SourceSlice<'_, T>);
+}
+
+// The bound only picks the vector path of the two kinds defined here.
+#[allow(private_bounds)]
+impl<T: PairReal, const L: usize> LaneSums<T, L>
+where
+    Self: VectorPath<T>,
+{
     /// Adds the pull of `sources` on a particle at `x` with softening `eps`
     /// (mutual softening (ε_a + ε_b)/2; no source may be the target itself).
     #[inline]
-    pub fn add(&mut self, x: [f64; 3], eps: f64, sources: SourceSlice<'_>) {
-        let whole = sources.len() / LANES * LANES;
+    pub fn add(&mut self, x: [T; 3], eps: T, sources: SourceSlice<'_, T>) {
+        let whole = sources.len() / L * L;
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the processor has just been found to support AVX.
             unsafe { self.add_avx(x, eps, sources.range(0, whole)) };
         } else {
-            self.add_scalar(x, eps, sources.range(0, whole), 0);
+            self.add_scalar(x, eps, sources.range(0, whole));
         }
         #[cfg(not(target_arch = "x86_64"))]
-        self.add_scalar(x, eps, sources.range(0, whole), 0);
-        self.add_scalar(x, eps, sources.range(whole, sources.len()), 0);
+        self.add_scalar(x, eps, sources.range(0, whole));
+        self.add_scalar(x, eps, sources.range(whole, sources.len()));
     }
 
-    /// Entry j goes to lane (j + first_lane) mod LANES.
-    fn add_scalar(&mut self, x: [f64; 3], eps: f64, s: SourceSlice<'_>, first_lane: usize) {
+    /// Entry j goes to lane j mod L.
+    fn add_scalar(&mut self, x: [T; 3], eps: T, s: SourceSlice<'_, T>) {
         for j in 0..s.len() {
-            let l = (j + first_lane) % LANES;
+            let l = j % L;
             let d = [x[0] - s.x[j], x[1] - s.y[j], x[2] - s.z[j]];
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let (k, phi) = softened_pair(r2, 0.5 * (eps + s.softening[j]));
+            let (k, phi) = softened_pair(r2, T::of(0.5) * (eps + s.softening[j]));
             let mk = s.mass[j] * k;
-            self.acc[0][l] -= mk * d[0];
-            self.acc[1][l] -= mk * d[1];
-            self.acc[2][l] -= mk * d[2];
-            self.potential[l] += s.mass[j] * phi;
+            for (axis, acc) in self.acc.iter_mut().enumerate() {
+                acc[l] = acc[l] - mk * d[axis];
+            }
+            self.potential[l] = self.potential[l] + s.mass[j] * phi;
         }
     }
 
+    /// The sums of the lanes, in double precision, added pairwise in a
+    /// fixed order.
+    pub fn total(&self) -> ([f64; 3], f64) {
+        fn pairwise(v: &[f64]) -> f64 {
+            match v {
+                [a] => *a,
+                _ => pairwise(&v[..v.len() / 2]) + pairwise(&v[v.len() / 2..]),
+            }
+        }
+        let sum = |lanes: &[T; L]| pairwise(&lanes.map(T::to_f64));
+        ([sum(&self.acc[0]), sum(&self.acc[1]), sum(&self.acc[2])], sum(&self.potential))
+    }
+}
+
+/// Sums in double precision: direct summation and the bodies' pulls.
+pub type PairSums = LaneSums<f64, LANES>;
+
+impl VectorPath<f64> for PairSums {
     /// The four-lane path; `s` holds a multiple of four entries.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
@@ -202,12 +238,6 @@ impl PairSums {
             _mm256_movemask_pd
         );
     }
-
-    /// The sums of the lanes, added in a fixed order.
-    pub fn total(&self) -> ([f64; 3], f64) {
-        let sum = |v: &[f64; LANES]| (v[0] + v[1]) + (v[2] + v[3]);
-        ([sum(&self.acc[0]), sum(&self.acc[1]), sum(&self.acc[2])], sum(&self.potential))
-    }
 }
 
 /// Sources in single precision, positions relative to a common centre
@@ -219,49 +249,12 @@ pub type NearSlice<'a> = SourceSlice<'a, f32>;
 /// Number of partial sums of `NearSums`: eight f32 fill one AVX register.
 pub const NEAR_LANES: usize = 8;
 
-/// Running sums of acceleration (G = 1) and potential at one target, in
-/// single precision: as `PairSums`, twice the lanes, and the square roots
-/// and divisions (which bound the pair loop) at twice the rate.
-#[derive(Default)]
-pub struct NearSums {
-    acc: [[f32; NEAR_LANES]; 3],
-    potential: [f32; NEAR_LANES],
-}
+/// Sums in single precision, for the near field of the tree walk (see
+/// `NearSlice`): as `PairSums`, twice the lanes, and the square roots and
+/// divisions (which bound the pair loop) at twice the rate.
+pub type NearSums = LaneSums<f32, NEAR_LANES>;
 
-impl NearSums {
-    /// Adds the pull of `sources` on a particle at `x` (relative to the
-    /// sources' centre) with softening `eps` (mutual softening
-    /// (ε_a + ε_b)/2; no source may be the target itself).
-    #[inline]
-    pub fn add(&mut self, x: [f32; 3], eps: f32, sources: NearSlice<'_>) {
-        let whole = sources.len() / NEAR_LANES * NEAR_LANES;
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has just been found to support AVX.
-            unsafe { self.add_avx(x, eps, sources.range(0, whole)) };
-        } else {
-            self.add_scalar(x, eps, sources.range(0, whole));
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.add_scalar(x, eps, sources.range(0, whole));
-        self.add_scalar(x, eps, sources.range(whole, sources.len()));
-    }
-
-    /// Entry j goes to lane j mod NEAR_LANES.
-    fn add_scalar(&mut self, x: [f32; 3], eps: f32, s: NearSlice<'_>) {
-        for j in 0..s.len() {
-            let l = j % NEAR_LANES;
-            let d = [x[0] - s.x[j], x[1] - s.y[j], x[2] - s.z[j]];
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let (k, phi) = softened_pair(r2, 0.5 * (eps + s.softening[j]));
-            let mk = s.mass[j] * k;
-            self.acc[0][l] -= mk * d[0];
-            self.acc[1][l] -= mk * d[1];
-            self.acc[2][l] -= mk * d[2];
-            self.potential[l] += s.mass[j] * phi;
-        }
-    }
-
+impl VectorPath<f32> for NearSums {
     /// The eight-lane path; `s` holds a multiple of eight entries. The
     /// operations of `PairSums::add_avx`, in single precision.
     #[cfg(target_arch = "x86_64")]
@@ -290,15 +283,6 @@ impl NearSums {
             _mm256_movemask_ps
         );
     }
-
-    /// The sums of the lanes, in double precision, added in a fixed order.
-    pub fn total(&self) -> ([f64; 3], f64) {
-        let sum = |v: &[f32; NEAR_LANES]| {
-            let v = v.map(f64::from);
-            ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
-        };
-        ([sum(&self.acc[0]), sum(&self.acc[1]), sum(&self.acc[2])], sum(&self.potential))
-    }
 }
 
 #[cfg(test)]
@@ -326,7 +310,7 @@ mod tests {
         let mut fast = PairSums::default();
         fast.add(target, 0.03, sources);
         let mut scalar = PairSums::default();
-        scalar.add_scalar(target, 0.03, sources, 0);
+        scalar.add_scalar(target, 0.03, sources);
         assert_eq!(fast.total(), scalar.total());
         let mut coincident = PairSums::default();
         coincident.add([x[3], y[3], z[3]], 0.03, sources);
