@@ -10,15 +10,24 @@ pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
-/// The neighbour lists of a sequence of particles, stored one after another
-/// (no allocation per list).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct NeighbourLists {
+/// Lists of a sequence of particles (neighbour lists, candidates), stored
+/// one after another: no allocation per list.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Runs<T> {
     ends: Vec<usize>,
-    members: Vec<u32>,
+    members: Vec<T>,
 }
 
-impl NeighbourLists {
+/// The neighbour lists of a sequence of particles.
+pub type NeighbourLists = Runs<u32>;
+
+impl<T> Default for Runs<T> {
+    fn default() -> Self {
+        Runs { ends: Vec::new(), members: Vec::new() }
+    }
+}
+
+impl<T: Copy + Default> Runs<T> {
     /// Number of lists.
     pub fn len(&self) -> usize {
         self.ends.len()
@@ -30,31 +39,37 @@ impl NeighbourLists {
     }
 
     /// List `i`.
-    pub fn get(&self, i: usize) -> &[u32] {
+    pub fn get(&self, i: usize) -> &[T] {
         let start = if i == 0 { 0 } else { self.ends[i - 1] };
         &self.members[start..self.ends[i]]
     }
 
     /// The lists in order.
-    pub fn iter(&self) -> impl Iterator<Item = &[u32]> {
+    pub fn iter(&self) -> impl Iterator<Item = &[T]> {
         (0..self.len()).map(|i| self.get(i))
     }
 
     /// Every member of every list, in order.
-    pub fn members(&self) -> &[u32] {
+    pub fn members(&self) -> &[T] {
         &self.members
+    }
+
+    /// Appends a list.
+    pub fn push(&mut self, list: &[T]) {
+        self.members.extend_from_slice(list);
+        self.ends.push(self.members.len());
     }
 
     /// Appends a list: those of `candidates` that `keep` accepts. Branch-free
     /// (a neighbour is kept or not about as often as not).
-    pub fn push_kept<T: Copy>(
+    pub fn push_kept<C: Copy>(
         &mut self,
-        candidates: &[T],
-        member: impl Fn(T) -> u32,
-        keep: impl Fn(T) -> bool,
+        candidates: &[C],
+        member: impl Fn(C) -> T,
+        keep: impl Fn(C) -> bool,
     ) {
         let start = self.members.len();
-        self.members.resize(start + candidates.len(), 0);
+        self.members.resize(start + candidates.len(), T::default());
         let room = &mut self.members[start..];
         let mut kept = 0;
         for &c in candidates {
@@ -72,7 +87,7 @@ impl NeighbourLists {
     }
 
     /// Appends the lists of `other`, in order.
-    pub fn append(&mut self, other: &NeighbourLists) {
+    pub fn append(&mut self, other: &Runs<T>) {
         let offset = self.members.len();
         self.members.extend_from_slice(&other.members);
         self.ends.extend(other.ends.iter().map(|&end| end + offset));

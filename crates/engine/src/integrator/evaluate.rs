@@ -15,7 +15,7 @@ use super::{System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists};
+use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists, Runs};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
@@ -27,23 +27,14 @@ use crate::tree::{Drifted, Fitted, Frame};
 /// in the usual sub-step).
 const SEARCH_RADIUS_PER_H: f64 = 2.2;
 
-/// What the search of one leaf's active gas found: each particle's h and,
-/// one after another, the candidates for its neighbour list (slots and
-/// squared distances; particle i's end at `ends[i]`), unless some particle's
-/// n-th neighbour lay beyond its search radius (`complete` false).
+/// What the search of one leaf's active gas found: each particle's h and
+/// the candidates for its neighbour list (slots and squared distances),
+/// unless some particle's n-th neighbour lay beyond its search radius
+/// (`complete` false).
 struct LeafFound {
     h: Vec<f64>,
-    candidates: Vec<(u32, f64)>,
-    ends: Vec<usize>,
+    candidates: Runs<(u32, f64)>,
     complete: bool,
-}
-
-impl LeafFound {
-    /// The candidates of the group's particle `i`.
-    fn candidates(&self, i: usize) -> &[(u32, f64)] {
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        &self.candidates[start..self.ends[i]]
-    }
 }
 
 /// The particles near one leaf (`Gathered`), where the frame puts them, and
@@ -80,14 +71,14 @@ impl LeafSearch {
         self.distances.truncate(inside);
         let h = if radius > 0.0 && inside >= k {
             let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
-            found.candidates.extend_from_slice(&self.near);
+            found.candidates.push(&self.near);
             0.5 * kth.sqrt()
         } else {
             found.complete = false;
+            found.candidates.push(&[]);
             0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances)
         };
         found.h.push(h);
-        found.ends.push(found.candidates.len());
     }
 }
 
@@ -289,8 +280,7 @@ impl System {
                 search.gathered.gather(frame, leaf, group_reach, scale, previous, reach_max);
                 let mut found = LeafFound {
                     h: Vec::with_capacity(group.len()),
-                    candidates: Vec::new(),
-                    ends: Vec::with_capacity(group.len()),
+                    candidates: Runs::default(),
                     complete: true,
                 };
                 for &s in *group {
@@ -320,7 +310,7 @@ impl System {
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
                     if complete {
-                        lists.push_kept(found.candidates(i), |(b, _)| b, |(b, d2)| {
+                        lists.push_kept(found.candidates.get(i), |(b, _)| b, |(b, d2)| {
                             let reach = 2.0 * h[s].max(h[b as usize]);
                             d2 < reach * reach
                         });

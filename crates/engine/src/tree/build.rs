@@ -1,6 +1,6 @@
 //! Tree topology: recursive midpoint splits of the longest side.
 
-use super::Node;
+use super::{Node, PARALLEL_MIN_PARTICLES};
 
 /// Beyond this depth cells are split at the median instead of the midpoint,
 /// so that pathological clustering cannot make the tree arbitrarily deep.
@@ -10,10 +10,6 @@ pub(super) struct Topology {
     pub nodes: Vec<Node>,
     pub order: Vec<u32>,
 }
-
-/// Subtrees of at least this many particles build their two halves on two
-/// threads (into node lists of their own, joined in the serial order).
-const PARALLEL_MIN_PARTICLES: usize = 16384;
 
 /// Builds the node topology and the slot order for the given positions.
 pub(super) fn tree_order(position: &[[f64; 3]], bucket_size: usize) -> Topology {
@@ -55,6 +51,8 @@ fn subtree(
     };
     let (left_slots, right_slots) = slots.split_at_mut(left_count);
     let right_start = start + left_count;
+    // Large subtrees build their halves on two threads, into node lists of
+    // their own joined in the serial order.
     let right_id = if count >= PARALLEL_MIN_PARTICLES {
         let build = |slots: &mut [u32], start: usize| {
             let mut own = Vec::new();

@@ -23,6 +23,10 @@ use crate::particles::PointMasses;
 /// searches (fewer, longer pair loops).
 pub const DEFAULT_BUCKET_SIZE: usize = 16;
 
+/// Subtrees of at least this many particles are built and summarised on
+/// two threads, their two halves side by side.
+const PARALLEL_MIN_PARTICLES: usize = 16384;
+
 /// One cell of the tree: geometry, the particle slots it owns and its mass distribution.
 #[derive(Clone, Debug, Default)]
 pub struct Node {

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::{Node, Tree};
+use super::{Node, Tree, PARALLEL_MIN_PARTICLES};
 use crate::multipole::{moments_add_particle, moments_add_shifted, Moments, N_MOMENTS};
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -61,9 +61,6 @@ fn leaf_properties(tree: &Tree, node: &Node) -> (Node, Moments) {
     }
     (out, moments)
 }
-
-/// Subtrees of at least this many particles compute their halves on two threads.
-const PARALLEL_MIN_PARTICLES: usize = 16384;
 
 pub(super) fn compute(tree: &mut Tree) {
     let mut nodes = std::mem::take(&mut tree.nodes);
