@@ -283,7 +283,7 @@ fn for_leaves_within_reach(
     }
 }
 
-/// Particles gathered near a leaf (`near_leaf`), side by side for a vector
+/// Particles gathered near a node (`near_node`), side by side for a vector
 /// scan: slots, positions (AU) and the square of each one's reach.
 #[derive(Default)]
 pub struct Gathered {
@@ -295,18 +295,18 @@ pub struct Gathered {
 }
 
 impl Gathered {
-    /// Gathers what `near_leaf` finds, where `frame` puts it, each particle
+    /// Gathers what `near_node` finds, where `frame` puts it, each particle
     /// b with reach `scale` × 2 `smoothing[b]`.
     pub fn gather<F: Frame>(
         &mut self,
         frame: &F,
-        leaf: usize,
+        node: usize,
         own_reach: f64,
         scale: f64,
         smoothing: &[f64],
         reach_max: &[f64],
     ) {
-        near_leaf(frame, leaf, own_reach, scale, reach_max, &mut self.slots);
+        near_node(frame, node, own_reach, scale, reach_max, &mut self.slots);
         let slots = &self.slots;
         for (axis, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
             column.clear();
@@ -391,21 +391,21 @@ impl Gathered {
 }
 
 /// The particles of every leaf that may hold one closer to some particle of
-/// leaf `leaf` than `own_reach` or than its own `scale` × 2h (`reach_max`
+/// node `node` than `own_reach` or than its own `scale` × 2h (`reach_max`
 /// bounds 2h within each node), in slot order: a superset, for a group of
-/// particles of one leaf, of what `within_either_reach` finds for each.
-fn near_leaf<F: Frame>(
+/// particles of one node, of what `within_either_reach` finds for each.
+fn near_node<F: Frame>(
     frame: &F,
-    leaf: usize,
+    node: usize,
     own_reach: f64,
     scale: f64,
     reach_max: &[f64],
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    let distance2_to = |id: usize| frame.box_box_distance2(leaf, id);
-    for_leaves_within_reach(frame.tree(), distance2_to, own_reach, scale, reach_max, |node| {
-        out.extend(node.start..node.end);
+    let distance2_to = |id: usize| frame.box_box_distance2(node, id);
+    for_leaves_within_reach(frame.tree(), distance2_to, own_reach, scale, reach_max, |leaf| {
+        out.extend(leaf.start..leaf.end);
     });
 }
 

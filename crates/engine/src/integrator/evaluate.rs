@@ -27,27 +27,27 @@ use crate::tree::{Drifted, Fitted, Frame};
 /// in the usual sub-step).
 const SEARCH_RADIUS_PER_H: f64 = 2.2;
 
-/// What the search of one leaf's active gas found: each particle's h and
+/// What the search of one group's active gas found: each particle's h and
 /// the candidates for its neighbour list (slots and squared distances),
 /// unless some particle's n-th neighbour lay beyond its search radius
 /// (`complete` false).
-struct LeafFound {
+struct GroupFound {
     h: Vec<f64>,
     candidates: Runs<(u32, f64)>,
     complete: bool,
 }
 
-/// The particles near one leaf (`Gathered`), where the frame puts them, and
-/// the pick of those within reach of one particle of the leaf.
+/// The particles near one search group (`Gathered`), where the frame puts
+/// them, and the pick of those within reach of one particle of the group.
 #[derive(Default)]
-struct LeafSearch {
+struct GroupSearch {
     gathered: Gathered,
     near: Vec<(u32, f64)>,
     distances: Vec<f64>,
 }
 
-impl LeafSearch {
-    /// Adds to `found` h of slot `s` of the leaf (half the distance to its
+impl GroupSearch {
+    /// Adds to `found` h of slot `s` of the group (half the distance to its
     /// k-th nearest neighbour) and, when that neighbour lies within
     /// `radius`, the candidates for its neighbour list; beyond, h from a
     /// widening search (and `found` is no longer complete).
@@ -57,7 +57,7 @@ impl LeafSearch {
         s: usize,
         radius: f64,
         k: usize,
-        found: &mut LeafFound,
+        found: &mut GroupFound,
     ) {
         self.gathered.within_either_reach(frame.position(s), radius, &mut self.near);
         // The squared distances within `radius`, the particle itself left
@@ -80,6 +80,21 @@ impl LeafSearch {
         };
         found.h.push(h);
     }
+}
+
+/// Most particles in a node whose active gas is searched together: a few
+/// buckets, where the walks saved outweigh the longer scans (measured
+/// against one bucket, 32 and 128).
+const SEARCH_GROUP_SIZE: usize = 64;
+
+/// The node whose active gas is searched together with `slot`: the largest
+/// above its leaf of at most `SEARCH_GROUP_SIZE` particles.
+fn search_node(tree: &crate::tree::Tree, slot: u32) -> usize {
+    let mut id = tree.leaf_of_slot[slot as usize] as usize;
+    while id != 0 && tree.nodes[tree.parent[id] as usize].count() <= SEARCH_GROUP_SIZE {
+        id = tree.parent[id] as usize;
+    }
+    id
 }
 
 /// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
@@ -249,12 +264,13 @@ impl System {
 
     /// h of the active gas (half the distance to the n-th nearest neighbour)
     /// and the neighbour lists of SPEC §4 (r_ab < 2 max(h_a, h_b)), from one
-    /// tree walk per leaf holding active gas in the usual case.
+    /// tree walk per search group (`search_node`) holding active gas in the
+    /// usual case.
     ///
     /// Each particle needs everyone within its search radius
     /// (`SEARCH_RADIUS_PER_H` × its previous h, which its new 2h nearly always
     /// stays within) or within that multiple of their own h: once every new h
-    /// is known, that set holds the whole list. The walk of a leaf gathers
+    /// is known, that set holds the whole list. The walk of a group gathers
     /// what may be so for any of its particles, and each picks its own. A
     /// particle whose n-th neighbour lies beyond its search radius is found
     /// by a widening search, and then every list is gathered anew with the
@@ -266,19 +282,18 @@ impl System {
         let previous = &self.gas_fields.h;
         let reach_max = &self.reach_max;
         let (tree, scale) = (&self.tree, 0.5 * SEARCH_RADIUS_PER_H);
-        // The active gas of each leaf is searched together: one walk finds
+        // The active gas of each search group is searched together: one walk finds
         // what may lie within reach of any of them, then each picks its own.
-        let groups: Vec<&[u32]> = gas
-            .chunk_by(|&a, &b| tree.leaf_of_slot[a as usize] == tree.leaf_of_slot[b as usize])
-            .collect();
-        let found: Vec<LeafFound> = with_frame!(self, t, fitted, frame => groups
+        let groups: Vec<&[u32]> =
+            gas.chunk_by(|&a, &b| search_node(tree, a) == search_node(tree, b)).collect();
+        let found: Vec<GroupFound> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
-            .map_init(LeafSearch::default, |search, group| {
-                let leaf = tree.leaf_of_slot[group[0] as usize] as usize;
+            .map_init(GroupSearch::default, |search, group| {
+                let node = search_node(tree, group[0]);
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
-                search.gathered.gather(frame, leaf, group_reach, scale, previous, reach_max);
-                let mut found = LeafFound {
+                search.gathered.gather(frame, node, group_reach, scale, previous, reach_max);
+                let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
                     candidates: Runs::default(),
                     complete: true,
@@ -290,8 +305,8 @@ impl System {
                 found
             })
             .collect());
-        let complete = found.iter().all(|leaf| leaf.complete);
-        for (&s, h) in gas.iter().zip(found.iter().flat_map(|leaf| &leaf.h)) {
+        let complete = found.iter().all(|group| group.complete);
+        for (&s, h) in gas.iter().zip(found.iter().flat_map(|group| &group.h)) {
             self.gas_fields.h[s as usize] = *h;
             for id in self.tree.ancestors(s as usize) {
                 if self.reach_max[id] >= 2.0 * h {
@@ -302,7 +317,7 @@ impl System {
         }
         let h = &self.gas_fields.h;
         let reach_max = &self.reach_max;
-        let by_leaf: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
+        let by_group: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
             .par_iter()
             .zip(&groups)
             .map_init(Vec::new, |near, (found, group)| {
@@ -324,8 +339,8 @@ impl System {
             .collect());
         let mut lists = std::mem::take(&mut self.neighbours);
         lists.clear();
-        for leaf in &by_leaf {
-            lists.append(leaf);
+        for group in &by_group {
+            lists.append(group);
         }
         self.profile.neighbours_s += start.elapsed().as_secs_f64();
         lists
