@@ -253,18 +253,30 @@ impl Sources {
             own_entry: vec![None; group.count()],
         };
         let own = group.start as usize..group.end as usize;
-        let relative = |j: usize, axis: usize| (frame.position(j)[axis] - centre[axis]) as f32;
+        out.x.resize(total, 0.0);
+        out.y.resize(total, 0.0);
+        out.z.resize(total, 0.0);
+        let mut first = 0;
         for &(start, end) in ranges {
             let (start, end) = (start as usize, end as usize);
-            let first = out.x.len();
             for j in own.start.max(start)..own.end.min(end) {
                 out.own_entry[j - own.start] = Some(first + j - start);
             }
-            out.x.extend((start..end).map(|j| relative(j, 0)));
-            out.y.extend((start..end).map(|j| relative(j, 1)));
-            out.z.extend((start..end).map(|j| relative(j, 2)));
+            let n = end - start;
+            let (x, y, z) = (
+                &mut out.x[first..first + n],
+                &mut out.y[first..first + n],
+                &mut out.z[first..first + n],
+            );
+            for (k, j) in (start..end).enumerate() {
+                let p = frame.position(j);
+                x[k] = (p[0] - centre[0]) as f32;
+                y[k] = (p[1] - centre[1]) as f32;
+                z[k] = (p[2] - centre[2]) as f32;
+            }
             out.mass.extend(tree.mass[start..end].iter().map(|&m| m as f32));
             out.softening.extend(tree.softening[start..end].iter().map(|&e| e as f32));
+            first += n;
         }
         out
     }
