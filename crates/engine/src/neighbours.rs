@@ -308,9 +308,13 @@ impl Gathered {
     ) {
         near_node(frame, node, own_reach, scale, reach_max, &mut self.slots);
         let slots = &self.slots;
-        for (axis, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
-            column.clear();
-            column.extend(slots.iter().map(|&b| frame.position(b as usize)[axis]));
+        for column in [&mut self.x, &mut self.y, &mut self.z] {
+            column.resize(slots.len(), 0.0);
+        }
+        let (x, y, z) = (&mut self.x[..], &mut self.y[..], &mut self.z[..]);
+        for (k, &b) in slots.iter().enumerate() {
+            // Drifted once, not once per axis.
+            [x[k], y[k], z[k]] = frame.position(b as usize);
         }
         self.reach2.clear();
         self.reach2.extend(slots.iter().map(|&b| (scale * 2.0 * smoothing[b as usize]).powi(2)));
