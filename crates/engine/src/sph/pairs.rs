@@ -47,14 +47,45 @@ macro_rules! with_avx {
     }};
 }
 
-/// Up to `CHUNK` neighbours b of particle a, as the density sum reads them:
-/// r_ab, v_ab, m_b and h_b; then each pair's terms.
+/// Up to `CHUNK` neighbours b of particle a, side by side: r_ab, v_ab, m_b
+/// and h_b, what both sums read.
 #[derive(Clone)]
-struct DensityChunk {
+struct PairColumns {
     separation: [[f64; CHUNK]; 3],
     relative_velocity: [[f64; CHUNK]; 3],
     mass: [f64; CHUNK],
     h: [f64; CHUNK],
+}
+
+impl PairColumns {
+    fn new() -> Self {
+        let column = [0.0; CHUNK];
+        PairColumns {
+            separation: [column; 3],
+            relative_velocity: [column; 3],
+            mass: column,
+            h: [1.0; CHUNK],
+        }
+    }
+
+    /// Puts neighbour `b` of a particle at `xa` moving at `va` in lane `k`.
+    #[inline]
+    fn set<V: GasView>(&mut self, k: usize, view: &V, (xa, va): ([f64; 3], [f64; 3]), b: usize) {
+        let (xb, vb) = (view.position(b), view.velocity(b));
+        for c in 0..3 {
+            self.separation[c][k] = xa[c] - xb[c];
+            self.relative_velocity[c][k] = va[c] - vb[c];
+        }
+        self.mass[k] = view.mass(b);
+        self.h[k] = view.h(b);
+    }
+}
+
+/// Up to `CHUNK` neighbours of particle a as the density sum reads them,
+/// then each pair's terms.
+#[derive(Clone)]
+struct DensityChunk {
+    pairs: PairColumns,
     r: [f64; CHUNK],
     rho: [f64; CHUNK],
     div: [f64; CHUNK],
@@ -64,10 +95,7 @@ struct DensityChunk {
 impl DensityChunk {
     fn new() -> Self {
         DensityChunk {
-            separation: [[0.0; CHUNK]; 3],
-            relative_velocity: [[0.0; CHUNK]; 3],
-            mass: [0.0; CHUNK],
-            h: [1.0; CHUNK],
+            pairs: PairColumns::new(),
             r: [0.0; CHUNK],
             rho: [0.0; CHUNK],
             div: [0.0; CHUNK],
@@ -83,14 +111,15 @@ impl DensityChunk {
 
     #[inline(always)]
     fn terms_portable(&mut self, kernel_a: SphKernel) {
-        let [dx, dy, dz] = &self.separation;
-        let [vx, vy, vz] = &self.relative_velocity;
+        let pairs = &self.pairs;
+        let [dx, dy, dz] = &pairs.separation;
+        let [vx, vy, vz] = &pairs.relative_velocity;
         for k in 0..CHUNK {
             let d = [dx[k], dy[k], dz[k]];
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let m = self.mass[k];
+            let m = pairs.mass[k];
             let (wa, slope_a) = kernel_a.value_and_slope(r);
-            let (wb, slope_b) = SphKernel::new(self.h[k]).value_and_slope(r);
+            let (wb, slope_b) = SphKernel::new(pairs.h[k]).value_and_slope(r);
             let dw = 0.5 * (slope_a + slope_b) / r;
             let grad = [dw * d[0], dw * d[1], dw * d[2]];
             let v = [vx[k], vy[k], vz[k]];
@@ -112,14 +141,7 @@ pub fn density_at<V: GasView>(view: &V, a: usize, neighbours: &[u32]) -> [f64; 3
     let mut chunk = DensityChunk::new();
     for group in neighbours.chunks(CHUNK) {
         for (k, &b) in group.iter().enumerate() {
-            let b = b as usize;
-            let (xb, vb) = (view.position(b), view.velocity(b));
-            for c in 0..3 {
-                chunk.separation[c][k] = xa[c] - xb[c];
-                chunk.relative_velocity[c][k] = va[c] - vb[c];
-            }
-            chunk.mass[k] = view.mass(b);
-            chunk.h[k] = view.h(b);
+            chunk.pairs.set(k, view, (xa, va), b as usize);
         }
         chunk.terms(kernel_a);
         for k in 0..group.len() {
@@ -137,15 +159,12 @@ pub fn density_at<V: GasView>(view: &V, a: usize, neighbours: &[u32]) -> [f64; 3
     [rho, div / rho, curl_norm / rho]
 }
 
-/// Up to `CHUNK` neighbours b of particle a, as the force sum reads them
-/// (r_ab, v_ab and b's h, m, P, ρ, c and Balsara factor); then each pair's
-/// terms.
+/// Up to `CHUNK` neighbours b of particle a as the force sum reads them
+/// (besides the pair columns, b's P, ρ, c and Balsara factor), then each
+/// pair's terms.
 #[derive(Clone)]
 struct ForceChunk {
-    separation: [[f64; CHUNK]; 3],
-    relative_velocity: [[f64; CHUNK]; 3],
-    h: [f64; CHUNK],
-    mass: [f64; CHUNK],
+    pairs: PairColumns,
     pressure: [f64; CHUNK],
     rho: [f64; CHUNK],
     sound_speed: [f64; CHUNK],
@@ -171,10 +190,7 @@ impl ForceChunk {
     fn new() -> Self {
         let column = [0.0; CHUNK];
         ForceChunk {
-            separation: [column; 3],
-            relative_velocity: [column; 3],
-            h: [1.0; CHUNK],
-            mass: column,
+            pairs: PairColumns::new(),
             pressure: column,
             rho: [1.0; CHUNK],
             sound_speed: column,
@@ -193,14 +209,15 @@ impl ForceChunk {
 
     #[inline(always)]
     fn terms_portable(&mut self, a: ForceTarget, params: &SphParams) {
-        let [dx, dy, dz] = &self.separation;
-        let [vx, vy, vz] = &self.relative_velocity;
+        let pairs = &self.pairs;
+        let [dx, dy, dz] = &pairs.separation;
+        let [vx, vy, vz] = &pairs.relative_velocity;
         let (minus_alpha, beta, eta2) = (-params.alpha, params.beta, params.eta * params.eta);
         for k in 0..CHUNK {
             let d = [dx[k], dy[k], dz[k]];
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             let r = r2.sqrt();
-            let hb = self.h[k];
+            let hb = pairs.h[k];
             let v = [vx[k], vy[k], vz[k]];
             let v_dot_r = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
             let h_mean = 0.5 * (a.h + hb);
@@ -216,7 +233,7 @@ impl ForceChunk {
             let dw = 0.5 * (a.kernel.value_and_slope(r).1 + slope_b) / r;
             let dw = if r > 0.0 { dw } else { 0.0 };
             let grad = [dw * d[0], dw * d[1], dw * d[2]];
-            let m = self.mass[k];
+            let m = pairs.mass[k];
             let rho_b = self.rho[k];
             let bracket = a.pressure_term + self.pressure[k] / (rho_b * rho_b) + viscosity;
             for (c, column) in self.acc.iter_mut().enumerate() {
@@ -271,13 +288,7 @@ pub fn force_on<V: GasView>(
         if b == a {
             continue;
         }
-        let (xb, vb) = (view.position(b), view.velocity(b));
-        for i in 0..3 {
-            chunk.separation[i][n] = xa[i] - xb[i];
-            chunk.relative_velocity[i][n] = va[i] - vb[i];
-        }
-        chunk.h[n] = view.h(b);
-        chunk.mass[n] = view.mass(b);
+        chunk.pairs.set(n, view, (xa, va), b);
         chunk.pressure[n] = p[b];
         chunk.rho[n] = rho[b];
         chunk.sound_speed[n] = c[b];
@@ -415,22 +426,13 @@ mod tests {
         let view = scattered(CHUNK + 1);
         let (mut density, mut force) = (DensityChunk::new(), ForceChunk::new());
         for k in 0..CHUNK {
-            let (xb, vb) = (view.position(k + 1), view.velocity(k + 1));
-            for c in 0..3 {
-                density.separation[c][k] = view.position(0)[c] - xb[c];
-                density.relative_velocity[c][k] = view.velocity(0)[c] - vb[c];
-            }
-            density.mass[k] = view.mass(k + 1);
-            density.h[k] = view.h(k + 1);
-            force.separation = density.separation;
-            force.relative_velocity = density.relative_velocity;
-            force.h[k] = view.h(k + 1);
-            force.mass[k] = view.mass(k + 1);
+            density.pairs.set(k, &view, (view.position(0), view.velocity(0)), k + 1);
             force.pressure[k] = 0.1 * k as f64;
             force.rho[k] = 1.0 + k as f64;
             force.sound_speed[k] = 0.3;
             force.balsara[k] = 0.5;
         }
+        force.pairs = density.pairs.clone();
         let kernel = SphKernel::new(view.h(0));
         let target = ForceTarget {
             kernel,
