@@ -20,7 +20,7 @@ use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
 use crate::timestep::rung_step;
-use crate::tree::{Drifted, Fitted, Frame};
+use crate::tree::{Drifted, Fitted, Frame, Tree};
 
 /// The radius, per previous smoothing length, within which a particle's new
 /// 2h is sought first: 1.1 × its previous 2h (a tenth more than it can grow
@@ -89,7 +89,7 @@ const SEARCH_GROUP_SIZE: usize = 64;
 
 /// The node whose active gas is searched together with `slot`: the largest
 /// above its leaf of at most `SEARCH_GROUP_SIZE` particles.
-fn search_node(tree: &crate::tree::Tree, slot: u32) -> usize {
+fn search_node(tree: &Tree, slot: u32) -> usize {
     let mut id = tree.leaf_of_slot[slot as usize] as usize;
     while id != 0 && tree.nodes[tree.parent[id] as usize].count() <= SEARCH_GROUP_SIZE {
         id = tree.parent[id] as usize;
