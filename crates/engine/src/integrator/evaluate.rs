@@ -97,6 +97,21 @@ fn search_node(tree: &Tree, slot: u32) -> usize {
     id
 }
 
+/// The active gas (in slot order) split by search node, each with its node:
+/// a node owns a contiguous run of slots, so each group is one run.
+fn search_groups<'a>(tree: &Tree, gas: &'a [u32]) -> Vec<(usize, &'a [u32])> {
+    let mut groups = Vec::new();
+    let mut rest = gas;
+    while let Some(&first) = rest.first() {
+        let node = search_node(tree, first);
+        let end = tree.nodes[node].end;
+        let (group, tail) = rest.split_at(rest.partition_point(|&s| s < end));
+        groups.push((node, group));
+        rest = tail;
+    }
+    groups
+}
+
 /// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
 macro_rules! with_frame {
     ($system:expr, $t:expr, $fitted:expr, $frame:ident => $body:expr) => {
@@ -284,12 +299,10 @@ impl System {
         let (tree, scale) = (&self.tree, 0.5 * SEARCH_RADIUS_PER_H);
         // The active gas of each search group is searched together: one walk finds
         // what may lie within reach of any of them, then each picks its own.
-        let groups: Vec<&[u32]> =
-            gas.chunk_by(|&a, &b| search_node(tree, a) == search_node(tree, b)).collect();
+        let groups = search_groups(tree, gas);
         let found: Vec<GroupFound> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
-            .map_init(GroupSearch::default, |search, group| {
-                let node = search_node(tree, group[0]);
+            .map_init(GroupSearch::default, |search, &(node, group)| {
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
                 search.gathered.gather(frame, node, group_reach, scale, previous, reach_max);
@@ -298,7 +311,7 @@ impl System {
                     candidates: Runs::default(),
                     complete: true,
                 };
-                for &s in *group {
+                for &s in group {
                     let radius = SEARCH_RADIUS_PER_H * previous[s as usize];
                     search.smoothing_and_candidates(frame, s as usize, radius, k, &mut found);
                 }
@@ -320,7 +333,7 @@ impl System {
         let by_group: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
             .par_iter()
             .zip(&groups)
-            .map_init(Vec::new, |near, (found, group)| {
+            .map_init(Vec::new, |near, (found, &(_, group))| {
                 let mut lists = NeighbourLists::default();
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
