@@ -170,12 +170,32 @@ where
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the processor has just been found to support AVX.
             unsafe { self.add_avx(x, eps, sources.range(0, whole)) };
-        } else {
-            self.add_scalar(x, eps, sources.range(0, whole));
+            if whole < sources.len() {
+                self.add_tail_avx(x, eps, sources.range(whole, sources.len()));
+            }
+            return;
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.add_scalar(x, eps, sources.range(0, whole));
-        self.add_scalar(x, eps, sources.range(whole, sources.len()));
+        self.add_scalar(x, eps, sources);
+    }
+
+    /// Adds fewer than L sources in one vector turn, entry i in lane i as
+    /// `add_scalar` puts it: the lanes past the end hold massless sources
+    /// one AU away, whose terms (finite, times a zero mass) subtract +0 from
+    /// the accelerations and add −0 to the potential (negative everywhere):
+    /// no bit of any sum changes.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    fn add_tail_avx(&mut self, x: [T; 3], eps: T, tail: SourceSlice<'_, T>) {
+        let n = tail.len();
+        let padded = |column: &[T], beyond: T| -> [T; L] {
+            std::array::from_fn(|i| if i < n { column[i] } else { beyond })
+        };
+        let (zero, one) = (T::of(0.0), T::of(1.0));
+        let (px, py, pz) = (padded(tail.x, x[0] + one), padded(tail.y, x[1]), padded(tail.z, x[2]));
+        let (mass, softening) = (padded(tail.mass, zero), padded(tail.softening, eps));
+        let turn = SourceSlice { x: &px, y: &py, z: &pz, mass: &mass, softening: &softening };
+        // SAFETY: called only where the processor supports AVX.
+        unsafe { self.add_avx(x, eps, turn) };
     }
 
     /// Entry j goes to lane j mod L.
@@ -194,15 +214,21 @@ where
     }
 
     /// The sums of the lanes, in double precision, added pairwise in a
-    /// fixed order.
+    /// fixed order: neighbours first, then neighbouring pairs, and so on
+    /// (L is a power of two).
     pub fn total(&self) -> ([f64; 3], f64) {
-        fn pairwise(v: &[f64]) -> f64 {
-            match v {
-                [a] => *a,
-                _ => pairwise(&v[..v.len() / 2]) + pairwise(&v[v.len() / 2..]),
+        const { assert!(L.is_power_of_two()) };
+        let sum = |lanes: &[T; L]| {
+            let mut v = lanes.map(T::to_f64);
+            let mut n = L;
+            while n > 1 {
+                n /= 2;
+                for i in 0..n {
+                    v[i] = v[2 * i] + v[2 * i + 1];
+                }
             }
-        }
-        let sum = |lanes: &[T; L]| pairwise(&lanes.map(T::to_f64));
+            v[0]
+        };
         ([sum(&self.acc[0]), sum(&self.acc[1]), sum(&self.acc[2])], sum(&self.potential))
     }
 }

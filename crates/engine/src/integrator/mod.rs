@@ -502,7 +502,9 @@ impl System {
     /// Gas slots on rung `shallowest` or deeper, in slot order.
     fn active_gas(&self, shallowest: u8) -> Vec<u32> {
         let mut active = self.by_rung[shallowest as usize..].concat();
-        active.sort_unstable();
+        // The lists are each in slot order: a merge of sorted runs, which
+        // the stable sort finds and merges.
+        active.sort();
         active
     }
 
