@@ -3,7 +3,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::tree::{Frame, Node, Tree};
+use crate::tree::{box_box_distance2, point_box_distance2, Bounds, Frame, Node, Tree};
 
 #[inline]
 pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -283,7 +283,10 @@ fn for_leaves_within_reach(
     }
 }
 
-/// Particles gathered near a node (`near_node`), side by side for a vector
+/// Relative margin on the squared reach of the test against a group's box.
+const BOX_MARGIN: f64 = 1e-12;
+
+/// Particles gathered near a group (`near_box`), side by side for a vector
 /// scan: slots, positions (AU) and the square of each one's reach.
 #[derive(Default)]
 pub struct Gathered {
@@ -295,29 +298,45 @@ pub struct Gathered {
 }
 
 impl Gathered {
-    /// Gathers what `near_node` finds, where `frame` puts it, each particle
-    /// b with reach `scale` × 2 `smoothing[b]`.
+    /// Gathers what may lie within reach of some particle of `members`
+    /// (what `near_box` finds about their box, where `frame` puts them),
+    /// each particle b with reach `scale` × 2 `smoothing[b]`.
     pub fn gather<F: Frame>(
         &mut self,
         frame: &F,
-        node: usize,
+        members: &[u32],
         own_reach: f64,
         scale: f64,
         smoothing: &[f64],
         reach_max: &[f64],
     ) {
-        near_node(frame, node, own_reach, scale, reach_max, &mut self.slots);
-        let slots = &self.slots;
-        for column in [&mut self.x, &mut self.y, &mut self.z] {
-            column.resize(slots.len(), 0.0);
+        let members_box = bounding_box(members.iter().map(|&s| frame.position(s as usize)));
+        near_box(frame, members_box, own_reach, scale, reach_max, &mut self.slots);
+        let n = self.slots.len();
+        for column in [&mut self.x, &mut self.y, &mut self.z, &mut self.reach2] {
+            column.resize(n, 0.0);
         }
-        let (x, y, z) = (&mut self.x[..], &mut self.y[..], &mut self.z[..]);
-        for (k, &b) in slots.iter().enumerate() {
+        // Whole leaves come, many of whose particles lie out of reach of
+        // the members' box (their own reach and `own_reach` both): those are
+        // dropped here, once, instead of in every member's scan. The margin
+        // keeps any whose distance the rounding might put on the wrong side.
+        let own_reach2 = own_reach * own_reach;
+        let mut kept = 0;
+        for k in 0..n {
+            let b = self.slots[k];
             // Drifted once, not once per axis.
-            [x[k], y[k], z[k]] = frame.position(b as usize);
+            let x = frame.position(b as usize);
+            let reach2 = (scale * 2.0 * smoothing[b as usize]).powi(2);
+            self.slots[kept] = b;
+            [self.x[kept], self.y[kept], self.z[kept]] = x;
+            self.reach2[kept] = reach2;
+            let limit = own_reach2.max(reach2) * (1.0 + BOX_MARGIN);
+            kept += (point_box_distance2(x, members_box) < limit) as usize;
         }
-        self.reach2.clear();
-        self.reach2.extend(slots.iter().map(|&b| (scale * 2.0 * smoothing[b as usize]).powi(2)));
+        for column in [&mut self.x, &mut self.y, &mut self.z, &mut self.reach2] {
+            column.truncate(kept);
+        }
+        self.slots.truncate(kept);
     }
 
     /// The slots gathered, in slot order.
@@ -394,20 +413,28 @@ impl Gathered {
     }
 }
 
-/// The particles of every leaf that may hold one closer to some particle of
-/// node `node` than `own_reach` or than its own `scale` × 2h (`reach_max`
-/// bounds 2h within each node), in slot order: a superset, for a group of
-/// particles of one node, of what `within_either_reach` finds for each.
-fn near_node<F: Frame>(
+/// The smallest box holding `points`.
+fn bounding_box(points: impl Iterator<Item = [f64; 3]>) -> Bounds {
+    points.fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(lo, hi), x| {
+        (std::array::from_fn(|a| lo[a].min(x[a])), std::array::from_fn(|a| hi[a].max(x[a])))
+    })
+}
+
+/// The particles of every leaf that may hold one closer to some point of
+/// `members_box` than `own_reach` or than its own `scale` × 2h
+/// (`reach_max` bounds 2h within each node), in slot order: a superset,
+/// for a group of particles inside the box, of what `within_either_reach`
+/// finds for each.
+fn near_box<F: Frame>(
     frame: &F,
-    node: usize,
+    members_box: Bounds,
     own_reach: f64,
     scale: f64,
     reach_max: &[f64],
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    let distance2_to = |id: usize| frame.box_box_distance2(node, id);
+    let distance2_to = |id: usize| box_box_distance2(members_box, frame.bounds(id));
     for_leaves_within_reach(frame.tree(), distance2_to, own_reach, scale, reach_max, |leaf| {
         out.extend(leaf.start..leaf.end);
     });

@@ -71,13 +71,14 @@ fn searches_find_everyone_within_either_reach() {
     let (frame, scale) = (Fitted(&tree), 1.1);
     let (mut gathered, mut found, mut picked) = (Gathered::default(), Vec::new(), Vec::new());
     for &leaf in &tree.leaves {
+        // A group of every other particle of the leaf: its box is smaller.
         let node = &tree.nodes[leaf as usize];
-        let slots = node.start as usize..node.end as usize;
+        let members: Vec<u32> = (node.start..node.end).step_by(2).collect();
         let own = |s: usize| 2.2 * h[s];
-        let leaf_reach = slots.clone().map(own).fold(0.0, f64::max);
-        gathered.gather(&frame, leaf as usize, leaf_reach, scale, &h, &reach_max);
+        let group_reach = members.iter().map(|&s| own(s as usize)).fold(0.0, f64::max);
+        gathered.gather(&frame, &members, group_reach, scale, &h, &reach_max);
         let pool = gathered.slots();
-        for s in slots {
+        for s in members.iter().map(|&s| s as usize) {
             let x = tree.position[s];
             let expected: Vec<u32> = (0..tree.len())
                 .filter(|&b| {
@@ -92,7 +93,7 @@ fn searches_find_everyone_within_either_reach() {
             assert_eq!(by_particle, expected, "slot {s}");
             assert!(expected.iter().all(|b| pool.binary_search(b).is_ok()), "slot {s}");
             gathered.within_either_reach(x, own(s), &mut picked);
-            assert_eq!(picked, found, "slot {s}: the leaf's pick, distances and all");
+            assert_eq!(picked, found, "slot {s}: the group's pick, distances and all");
         }
     }
 }

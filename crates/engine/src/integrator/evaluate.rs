@@ -97,16 +97,16 @@ fn search_node(tree: &Tree, slot: u32) -> usize {
     id
 }
 
-/// The active gas (in slot order) split by search node, each with its node:
-/// a node owns a contiguous run of slots, so each group is one run.
-fn search_groups<'a>(tree: &Tree, gas: &'a [u32]) -> Vec<(usize, &'a [u32])> {
+/// The active gas (in slot order) split by search node: a node owns a
+/// contiguous run of slots, so each group is one run.
+fn search_groups<'a>(tree: &Tree, gas: &'a [u32]) -> Vec<&'a [u32]> {
     let mut groups = Vec::new();
     let mut rest = gas;
     while let Some(&first) = rest.first() {
         let node = search_node(tree, first);
         let end = tree.nodes[node].end;
         let (group, tail) = rest.split_at(rest.partition_point(|&s| s < end));
-        groups.push((node, group));
+        groups.push(group);
         rest = tail;
     }
     groups
@@ -286,7 +286,8 @@ impl System {
     /// (`SEARCH_RADIUS_PER_H` × its previous h, which its new 2h nearly always
     /// stays within) or within that multiple of their own h: once every new h
     /// is known, that set holds the whole list. The walk of a group gathers
-    /// what may be so for any of its particles, and each picks its own. A
+    /// what may be so for any of its particles (near the box of its active
+    /// members), and each picks its own. A
     /// particle whose n-th neighbour lies beyond its search radius is found
     /// by a widening search, and then every list is gathered anew with the
     /// new h (two walks per particle, as without this shortcut). Either way
@@ -302,10 +303,10 @@ impl System {
         let groups = search_groups(tree, gas);
         let found: Vec<GroupFound> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
-            .map_init(GroupSearch::default, |search, &(node, group)| {
+            .map_init(GroupSearch::default, |search, &group| {
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
-                search.gathered.gather(frame, node, group_reach, scale, previous, reach_max);
+                search.gathered.gather(frame, group, group_reach, scale, previous, reach_max);
                 let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
                     candidates: Runs::default(),
@@ -333,7 +334,7 @@ impl System {
         let by_group: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
             .par_iter()
             .zip(&groups)
-            .map_init(Vec::new, |near, (found, &(_, group))| {
+            .map_init(Vec::new, |near, (found, &group)| {
                 let mut lists = NeighbourLists::default();
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
@@ -572,5 +573,87 @@ impl System {
             .iter()
             .map(|list| list.iter().map(|&b| self.gas.rung[b as usize]).max().unwrap_or(0))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::{Cooling, Eos};
+    use crate::integrator::{Motion, Numerics, Physics};
+    use crate::neighbours::distance2;
+    use crate::sph::SphParams;
+
+    /// Gas from 1 to 5 AU, H/R = 0.05, on circular orbits about a star,
+    /// placed by additive recurrences (no random generator needed).
+    fn disk(n: usize) -> System {
+        let spread = |i: usize, step: f64| (i as f64 * step).fract();
+        let position: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let r = 1.0 + 4.0 * spread(i, 0.618_034);
+                let phi = std::f64::consts::TAU * spread(i, 0.754_878);
+                [r * phi.cos(), r * phi.sin(), 0.05 * r * (2.0 * spread(i, 0.569_840) - 1.0)]
+            })
+            .collect();
+        let velocity = position
+            .iter()
+            .map(|x| {
+                let r = x[0].hypot(x[1]);
+                let v = r.powf(-0.5);
+                [-v * x[1] / r, v * x[0] / r, 0.0]
+            })
+            .collect();
+        let gas = Motion::new(
+            (0..n as i64).collect(),
+            vec![1e-3 / n as f64; n],
+            vec![0.1; n],
+            position,
+            velocity,
+        );
+        let star = Motion::new(vec![-1], vec![1.0], vec![0.4], vec![[0.0; 3]], vec![[0.0; 3]]);
+        let physics = Physics {
+            self_gravity: true,
+            two_d: false,
+            eos: Eos::IsothermalFixed,
+            cooling: Cooling::None,
+            cooling_floor: None,
+            kelvin_per_c2: 1.0,
+            sph: SphParams::default(),
+        };
+        System::new(gas, vec![1e-3; n], star, true, physics, Numerics::default(), 0.0).unwrap()
+    }
+
+    #[test]
+    fn drifted_neighbour_lists_are_those_of_a_search_over_all_pairs() {
+        let mut system = disk(2000);
+        system.advance().unwrap();
+        // Between rebuilds: every third particle active, the tree drifted.
+        let t = system.time + system.numerics.base_step / 512.0;
+        let active: Vec<u32> = (0..system.gas.len() as u32).step_by(3).collect();
+        let lists = system.neighbour_phase(t, &active, false);
+        let frame = Drifted {
+            tree: &system.tree,
+            drift: &system.drift,
+            time: t,
+            reference_position: &system.gas.position,
+            reference_time: &system.gas.reference_time,
+            velocity: &system.gas.velocity,
+        };
+        let position: Vec<[f64; 3]> = (0..system.gas.len()).map(|s| frame.position(s)).collect();
+        let (h, k) = (&system.gas_fields.h, system.physics.sph.n_neighbours);
+        for (i, &a) in active.iter().enumerate() {
+            let a = a as usize;
+            let mut others: Vec<f64> = (0..position.len())
+                .filter(|&b| b != a)
+                .map(|b| distance2(position[a], position[b]))
+                .collect();
+            let (_, kth, _) = others.select_nth_unstable_by(k - 1, f64::total_cmp);
+            assert_eq!(h[a], 0.5 * kth.sqrt(), "h of slot {a}");
+            let expected: Vec<u32> = (0..position.len())
+                .filter(|&b| distance2(position[a], position[b]) < (2.0 * h[a].max(h[b])).powi(2))
+                .map(|b| b as u32)
+                .collect();
+            assert_eq!(lists.get(i), expected.as_slice(), "list of slot {a}");
+        }
     }
 }

@@ -18,6 +18,32 @@
 
 use super::{Node, Tree};
 
+/// An axis-aligned box: its lower and upper corners (AU).
+pub type Bounds = ([f64; 3], [f64; 3]);
+
+/// Squared distance from `x` to the box (0 inside).
+#[inline]
+pub fn point_box_distance2(x: [f64; 3], (lo, hi): Bounds) -> f64 {
+    let mut sum = 0.0;
+    for a in 0..3 {
+        let d = (lo[a] - x[a]).max(x[a] - hi[a]).max(0.0);
+        sum += d * d;
+    }
+    sum
+}
+
+/// Squared distance between two boxes (0 where they overlap): no two of
+/// their points are closer.
+#[inline]
+pub fn box_box_distance2((lo_a, hi_a): Bounds, (lo_b, hi_b): Bounds) -> f64 {
+    let mut sum = 0.0;
+    for a in 0..3 {
+        let d = (lo_a[a] - hi_b[a]).max(lo_b[a] - hi_a[a]).max(0.0);
+        sum += d * d;
+    }
+    sum
+}
+
 /// Positions of the tree's particles and the geometry of its cells at one time.
 pub trait Frame: Sync {
     /// The tree being viewed.
@@ -59,31 +85,12 @@ pub trait Frame: Sync {
     /// Squared distance from `x` to a box that holds all of the node's particles (0 inside).
     #[inline]
     fn box_distance2(&self, x: [f64; 3], id: usize) -> f64 {
-        let (lo, hi) = self.bounds(id);
-        let mut sum = 0.0;
-        for a in 0..3 {
-            let d = (lo[a] - x[a]).max(x[a] - hi[a]).max(0.0);
-            sum += d * d;
-        }
-        sum
-    }
-
-    /// Squared distance between boxes that hold all the particles of nodes
-    /// `a` and `b` (0 where they overlap): no two of their particles are closer.
-    #[inline]
-    fn box_box_distance2(&self, a: usize, b: usize) -> f64 {
-        let ((lo_a, hi_a), (lo_b, hi_b)) = (self.bounds(a), self.bounds(b));
-        let mut sum = 0.0;
-        for axis in 0..3 {
-            let d = (lo_a[axis] - hi_b[axis]).max(lo_b[axis] - hi_a[axis]).max(0.0);
-            sum += d * d;
-        }
-        sum
+        point_box_distance2(x, self.bounds(id))
     }
 
     /// Corners of a box that holds all of the node's particles (AU).
     #[inline]
-    fn bounds(&self, id: usize) -> ([f64; 3], [f64; 3]) {
+    fn bounds(&self, id: usize) -> Bounds {
         let node: &Node = &self.tree().nodes[id];
         let (shift, growth) = (self.shift(id), self.growth(id));
         let lo = std::array::from_fn(|a| node.lo[a] + shift[a] - growth);

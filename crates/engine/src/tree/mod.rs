@@ -13,7 +13,7 @@ mod frame;
 mod properties;
 
 pub use active::ActiveMarks;
-pub use frame::{Drift, Drifted, Fitted, Frame};
+pub use frame::{box_box_distance2, point_box_distance2, Bounds, Drift, Drifted, Fitted, Frame};
 
 use crate::multipole::{Moments, N_MOMENTS};
 use crate::particles::PointMasses;
