@@ -165,9 +165,9 @@ where
     /// (mutual softening (ε_a + ε_b)/2; no source may be the target itself).
     #[inline]
     pub fn add(&mut self, x: [T; 3], eps: T, sources: SourceSlice<'_, T>) {
-        let whole = sources.len() / L * L;
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
+            let whole = sources.len() / L * L;
             // SAFETY: the processor has just been found to support AVX.
             unsafe { self.add_avx(x, eps, sources.range(0, whole)) };
             if whole < sources.len() {
@@ -180,9 +180,10 @@ where
 
     /// Adds fewer than L sources in one vector turn, entry i in lane i as
     /// `add_scalar` puts it: the lanes past the end hold massless sources
-    /// one AU away, whose terms (finite, times a zero mass) subtract +0 from
-    /// the accelerations and add −0 to the potential (negative everywhere):
-    /// no bit of any sum changes.
+    /// one AU away on −x, whose terms (finite, times a zero mass) subtract
+    /// +0 from the accelerations (the separations are +1, 0, 0) and add −0
+    /// to the potential (negative everywhere): x − (+0) and x + (−0) are x,
+    /// so no bit of any sum changes.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     fn add_tail_avx(&mut self, x: [T; 3], eps: T, tail: SourceSlice<'_, T>) {
@@ -191,7 +192,7 @@ where
             std::array::from_fn(|i| if i < n { column[i] } else { beyond })
         };
         let (zero, one) = (T::of(0.0), T::of(1.0));
-        let (px, py, pz) = (padded(tail.x, x[0] + one), padded(tail.y, x[1]), padded(tail.z, x[2]));
+        let (px, py, pz) = (padded(tail.x, x[0] - one), padded(tail.y, x[1]), padded(tail.z, x[2]));
         let (mass, softening) = (padded(tail.mass, zero), padded(tail.softening, eps));
         let turn = SourceSlice { x: &px, y: &py, z: &pz, mass: &mass, softening: &softening };
         // SAFETY: called only where the processor supports AVX.
