@@ -70,10 +70,13 @@ fn searches_find_everyone_within_either_reach() {
     let reach_max = tree.max_per_node(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
     let (frame, scale) = (Fitted(&tree), 1.1);
     let (mut gathered, mut found, mut picked) = (Gathered::default(), Vec::new(), Vec::new());
-    for &leaf in &tree.leaves {
-        // A group of every other particle of the leaf: its box is smaller.
+    // Each leaf's particles in two groups, every other one each: a group's
+    // box is smaller than its leaf's, and every particle is searched for.
+    let halves = tree.leaves.iter().flat_map(|&leaf| {
         let node = &tree.nodes[leaf as usize];
-        let members: Vec<u32> = (node.start..node.end).step_by(2).collect();
+        [0, 1].map(|first| (node.start + first..node.end).step_by(2).collect::<Vec<u32>>())
+    });
+    for members in halves.filter(|members| !members.is_empty()) {
         let own = |s: usize| 2.2 * h[s];
         let group_reach = members.iter().map(|&s| own(s as usize)).fold(0.0, f64::max);
         gathered.gather(&frame, &members, group_reach, scale, &h, &reach_max);

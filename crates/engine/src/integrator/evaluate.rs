@@ -119,14 +119,7 @@ macro_rules! with_frame {
             let $frame = &Fitted(&$system.tree);
             $body
         } else {
-            let $frame = &Drifted {
-                tree: &$system.tree,
-                drift: &$system.drift,
-                time: $t,
-                reference_position: &$system.gas.position,
-                reference_time: &$system.gas.reference_time,
-                velocity: &$system.gas.velocity,
-            };
+            let $frame = &$system.drifted($t);
             $body
         }
     };
@@ -242,6 +235,19 @@ impl System {
             }
         });
         self.prediction = p;
+    }
+
+    /// The gas tree drifted to `t`: particles on straight lines from their
+    /// reference positions, cells moved by the drift fitted at the rebuild.
+    fn drifted(&self, t: f64) -> Drifted<'_> {
+        Drifted {
+            tree: &self.tree,
+            drift: &self.drift,
+            time: t,
+            reference_position: &self.gas.position,
+            reference_time: &self.gas.reference_time,
+            velocity: &self.gas.velocity,
+        }
     }
 
     /// Evaluates forces (and, for gas, h, density and the thermal state) of
@@ -631,14 +637,7 @@ mod tests {
         let t = system.time + system.numerics.base_step / 512.0;
         let active: Vec<u32> = (0..system.gas.len() as u32).step_by(3).collect();
         let lists = system.neighbour_phase(t, &active, false);
-        let frame = Drifted {
-            tree: &system.tree,
-            drift: &system.drift,
-            time: t,
-            reference_position: &system.gas.position,
-            reference_time: &system.gas.reference_time,
-            velocity: &system.gas.velocity,
-        };
+        let frame = system.drifted(t);
         let position: Vec<[f64; 3]> = (0..system.gas.len()).map(|s| frame.position(s)).collect();
         let (h, k) = (&system.gas_fields.h, system.physics.sph.n_neighbours);
         for (i, &a) in active.iter().enumerate() {
