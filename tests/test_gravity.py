@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+import reference_tree
 
 from protodisk import InvalidArgumentError, gravity
 from protodisk.gravity import relative_errors
@@ -16,21 +17,41 @@ def test_tree_accuracy_on_the_disk(disk_10k):
     reference, reference_pot = gravity.accelerations(pos, mass, softening, method="direct")
     acc, pot = gravity.accelerations(pos, mass, softening, theta=0.7)
     errors = relative_errors(acc, reference)
-    assert np.median(errors) <= 2e-4
-    assert np.percentile(errors, 99) <= 1e-3
+    assert np.median(errors) <= 4e-4
+    assert np.percentile(errors, 99) <= 4e-3
     assert np.percentile(np.abs(pot / reference_pot - 1.0), 99) < 1e-4
     coarse, _ = gravity.accelerations(pos, mass, softening, theta=1.0)
     assert np.median(relative_errors(coarse, reference)) > 2 * np.median(errors)
 
 
+@pytest.mark.parametrize("theta", [0.5, 0.7])
+def test_tree_matches_or_beats_the_reference_tree(disk_10k, theta):
+    # SPEC §3: the errors of the thesis code's tree at the same θ, on the
+    # particles of 200 of its buckets (1600 targets), bound ours there.
+    pos, mass, softening = disk_10k
+    direct, _ = gravity.accelerations(pos, mass, softening, method="direct")
+    buckets = np.random.default_rng(0).choice(
+        reference_tree.leaf_count(pos, mass, softening), size=200, replace=False
+    )
+    theirs, targets = reference_tree.accelerations(pos, mass, softening, theta, direct, buckets)
+    ours, _ = gravity.accelerations(pos, mass, softening, theta=theta)
+    their_errors = relative_errors(theirs, direct[targets])
+    our_errors = relative_errors(ours[targets], direct[targets])
+    for quantile in (50, 99):
+        assert np.percentile(our_errors, quantile) < np.percentile(their_errors, quantile)
+
+
 def test_star_included_gives_tiny_errors(disk_10k):
+    # The star is summed directly: the disk's own errors, a hundredth of the star's pull.
     pos, mass, softening = disk_10k
     pos = np.vstack([pos, [[0.0, 0.0, 0.0]]])
     mass = np.append(mass, 1.0)
     softening = np.append(softening, 0.4)
     reference, _ = gravity.accelerations(pos, mass, softening, method="direct")
     acc, _ = gravity.accelerations(pos, mass, softening)
-    assert np.median(relative_errors(acc, reference)) <= 1e-5
+    errors = relative_errors(acc, reference)
+    assert np.median(errors) <= 5e-6
+    assert np.percentile(errors, 99) <= 5e-5
 
 
 def test_direct_summation_conserves_momentum(disk_10k):
@@ -109,3 +130,12 @@ def test_unknown_method_and_threads_are_refused():
         gravity.accelerations(*_good(), method="fmm")
     with pytest.raises(ValueError, match="^threads:"):
         gravity.accelerations(*_good(), threads=0)
+
+
+def test_a_few_heavy_particles_are_summed_exactly():
+    # Each of 60 equal masses holds more than 1 % of the total: no tree at all.
+    pos = np.random.default_rng(5).normal(size=(60, 3))
+    mass, softening = np.ones(60), np.full(60, 0.05)
+    tree = gravity.accelerations(pos, mass, softening, theta=0.7)
+    direct = gravity.accelerations(pos, mass, softening, method="direct")
+    assert np.array_equal(tree[0], direct[0]) and np.array_equal(tree[1], direct[1])

@@ -14,7 +14,7 @@ from protodisk import _engine
 from protodisk._arrays import values, vectors
 
 #: Default opening angle θ (radians): a cell S acts on a target node T through
-#: an expansion when B_S + ρ_T < 0.64 θ d (their extents and distance).
+#: an expansion when B_S + ρ_T < 0.84 θ d (their extents and distance).
 DEFAULT_THETA: float = _engine.DEFAULT_THETA
 
 #: Order of the multipole expansion of each tree cell (5: one beyond the hexadecapole).

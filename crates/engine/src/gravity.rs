@@ -11,11 +11,16 @@
 //!
 //! d the distance from S's centre of mass to T's box centre, B_S and ρ_T
 //! their extents about those points. With expansions to fifth order the
-//! truncation error of one translation falls as (A θ)^6; A is set so that at
-//! θ = 0.7 the errors on the disk of the accuracy tests stay well inside
-//! their bounds (median 8e-5 and 99th percentile 7e-4 at N = 1e4, 5e-5 and
-//! 5e-4 at 1e5): more accurate than a quadrupole tree at the same θ, at
-//! fewer pair sums than a lower order at a stricter angle. Accepted cells
+//! truncation error of one translation falls as (A θ)^6. SPEC §3 asks to
+//! match or beat the accuracy of the tree of the code behind the thesis
+//! (hexadecapole moments, its opening sphere, buckets of 8); A is set so
+//! that on the standard disk both the median and the 99th percentile of the
+//! errors stay below that tree's at the same θ, with a margin (at θ = 0.7 and
+//! N = 1e4: median 2.8e-4 against its 7.7e-4, 99th percentile 3.2e-3
+//! against 4.1e-3; at 1e5 2.1e-4 and 2.0e-3 against 6.2e-4 and 3.9e-3;
+//! `tests/test_gravity.py` holds the comparison). A stricter A buys accuracy
+//! the SPEC does not ask for with pairs summed directly: 0.64 gave errors
+//! 4.5 times smaller at 1.5 times the gravity time of a block step. Accepted cells
 //! are translated eight at a time, side by side in single-precision vector
 //! lanes (see `multipole::Lanes`). It further needs every
 //! pair S stands for to lie beyond the softening reach 2ε_ab (so the
@@ -60,7 +65,7 @@ pub const TARGET_GROUP_SIZE: usize = 32;
 pub const DEFAULT_THETA: f64 = 0.7;
 
 /// A of the acceptance criterion B_S + ρ_T < A θ d (module docs).
-const ACCEPTANCE_PER_THETA: f64 = 0.64;
+const ACCEPTANCE_PER_THETA: f64 = 0.84;
 
 /// Accelerations (AU per code time², G = 1) and potentials (per unit mass) of each particle.
 #[derive(Clone, Debug, PartialEq)]
@@ -329,41 +334,112 @@ pub fn field_on_targets<F: Frame>(
     walk.descend(0, &[0], [0.0; N_MOMENTS], out);
 }
 
-/// Gravity of every particle from all the others by the tree, in the caller's order.
+/// Particles holding more than this fraction of the total mass (a star, a
+/// heavy planet among a few hundred particles) are summed directly, outside
+/// the tree: a cell holding one would carry its pull through the
+/// truncation errors of the expansions, scaled by its mass (SPEC §3 does so
+/// for the star in simulations). There are fewer than 1/fraction of them.
+const HEAVY_MASS_FRACTION: f64 = 0.01;
+
+/// Gravity of every particle from all the others by the tree, in the
+/// caller's order; the pulls of and on particles heavier than
+/// `HEAVY_MASS_FRACTION` of the total by direct summation.
 pub fn tree_field(particles: PointMasses<'_>, theta: f64) -> Result<GravityField> {
     check_theta(theta)?;
-    let tree = Tree::build(particles, DEFAULT_BUCKET_SIZE);
-    let by_slot = tree_field_by_slot(&tree, theta);
-    let mut field = GravityField {
-        acceleration: vec![[0.0; 3]; particles.len()],
-        potential: vec![0.0; particles.len()],
-    };
-    for (&i, (a, p)) in tree.order.iter().zip(by_slot) {
-        field.acceleration[i as usize] = a;
-        field.potential[i as usize] = p;
+    let n = particles.len();
+    let heavy_above = HEAVY_MASS_FRACTION * particles.mass.iter().sum::<f64>();
+    let (heavy, light): (Vec<usize>, Vec<usize>) =
+        (0..n).partition(|&i| particles.mass[i] > heavy_above);
+    let mut field = GravityField { acceleration: vec![[0.0; 3]; n], potential: vec![0.0; n] };
+    if !light.is_empty() {
+        let pick = |column: &[f64]| light.iter().map(|&i| column[i]).collect::<Vec<f64>>();
+        let position: Vec<[f64; 3]> = light.iter().map(|&i| particles.position[i]).collect();
+        let (mass, softening) = (pick(particles.mass), pick(particles.softening));
+        let light_particles =
+            PointMasses { position: &position, mass: &mass, softening: &softening };
+        let tree = Tree::build(light_particles, DEFAULT_BUCKET_SIZE);
+        let by_slot = tree_field_by_slot(&tree, theta);
+        for (&k, (a, p)) in tree.order.iter().zip(by_slot) {
+            field.acceleration[light[k as usize]] = a;
+            field.potential[light[k as usize]] = p;
+        }
+    }
+    if !heavy.is_empty() {
+        let columns = Columns::of(particles);
+        let heavy_columns = Columns::of_subset(particles, &heavy);
+        let pulls: Vec<([f64; 3], f64)> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut lanes = PairSums::default();
+                let (x, eps) = (particles.position[i], particles.softening[i]);
+                if particles.mass[i] > heavy_above {
+                    lanes.add(x, eps, columns.all().range(0, i));
+                    lanes.add(x, eps, columns.all().range(i + 1, n));
+                } else {
+                    lanes.add(x, eps, heavy_columns.all());
+                }
+                lanes.total()
+            })
+            .collect();
+        for (i, (a, p)) in pulls.into_iter().enumerate() {
+            let (acc, potential) = (&mut field.acceleration[i], &mut field.potential[i]);
+            for c in 0..3 {
+                acc[c] += a[c];
+            }
+            *potential += p;
+        }
     }
     Ok(field)
 }
 
+/// Positions, masses and softenings side by side, for the pair sums.
+struct Columns {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    mass: Vec<f64>,
+    softening: Vec<f64>,
+}
+
+impl Columns {
+    fn of(particles: PointMasses<'_>) -> Self {
+        Self::of_subset(particles, &(0..particles.len()).collect::<Vec<_>>())
+    }
+
+    /// The particles `subset`, in its order.
+    fn of_subset(particles: PointMasses<'_>, subset: &[usize]) -> Self {
+        let pick = |value: &dyn Fn(usize) -> f64| subset.iter().map(|&i| value(i)).collect();
+        Columns {
+            x: pick(&|i| particles.position[i][0]),
+            y: pick(&|i| particles.position[i][1]),
+            z: pick(&|i| particles.position[i][2]),
+            mass: pick(&|i| particles.mass[i]),
+            softening: pick(&|i| particles.softening[i]),
+        }
+    }
+
+    fn all(&self) -> SourceSlice<'_> {
+        SourceSlice {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            mass: &self.mass,
+            softening: &self.softening,
+        }
+    }
+}
+
 /// Gravity of every particle from all the others by summation over all pairs.
 pub fn direct_field(particles: PointMasses<'_>) -> GravityField {
-    let pos = particles.position;
-    let column = |axis: usize| pos.iter().map(|p| p[axis]).collect::<Vec<f64>>();
-    let (x, y, z) = (column(0), column(1), column(2));
-    let all = |a: usize, b: usize| SourceSlice {
-        x: &x[a..b],
-        y: &y[a..b],
-        z: &z[a..b],
-        mass: &particles.mass[a..b],
-        softening: &particles.softening[a..b],
-    };
+    let columns = Columns::of(particles);
     let n = particles.len();
     let (acceleration, potential) = (0..n)
         .into_par_iter()
         .map(|i| {
             let mut lanes = PairSums::default();
-            lanes.add(pos[i], particles.softening[i], all(0, i));
-            lanes.add(pos[i], particles.softening[i], all(i + 1, n));
+            let (x, eps) = (particles.position[i], particles.softening[i]);
+            lanes.add(x, eps, columns.all().range(0, i));
+            lanes.add(x, eps, columns.all().range(i + 1, n));
             lanes.total()
         })
         .unzip();
