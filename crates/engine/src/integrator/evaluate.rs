@@ -575,9 +575,10 @@ impl System {
         if self.neighbours.len() != gas.len() {
             return vec![0; gas.len()];
         }
-        self.neighbours
-            .iter()
-            .map(|list| list.iter().map(|&b| self.gas.rung[b as usize]).max().unwrap_or(0))
+        let rung = &self.gas.rung;
+        (0..gas.len())
+            .into_par_iter()
+            .map(|i| self.neighbours.get(i).iter().map(|&b| rung[b as usize]).max().unwrap_or(0))
             .collect()
     }
 }

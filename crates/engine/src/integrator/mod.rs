@@ -579,11 +579,12 @@ impl System {
         let start = Instant::now();
         let opening = self.kick(t, gas, bodies);
         if let Some(closing) = closing {
-            for ((&s, close), open) in gas.iter().zip(closing).zip(opening) {
-                let s = s as usize;
-                let dv = [close[0] + open[0], close[1] + open[1], close[2] + open[2]];
-                self.drift.kick(&self.tree, s, dv, self.gas.velocity[s], t);
-            }
+            let dv: Vec<[f64; 3]> = closing
+                .iter()
+                .zip(opening)
+                .map(|(close, open)| [close[0] + open[0], close[1] + open[1], close[2] + open[2]])
+                .collect();
+            self.drift.kick_all(&self.tree, gas, &dv, &self.gas.velocity, t);
         }
         for &s in gas {
             self.gas.kick_time[s as usize] = t;

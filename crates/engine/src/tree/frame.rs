@@ -206,26 +206,98 @@ impl Drift {
         drift
     }
 
-    /// Records a kick `dv` (AU per code time) of the particle in `slot` at
-    /// time `t_kick`, whose velocity is now `v_new`: every node above it
-    /// changes its mean velocity, keeps its centre of mass where it is at
-    /// `t_kick`, and widens its spread bound if needed.
-    pub fn kick(&mut self, tree: &Tree, slot: usize, dv: [f64; 3], v_new: [f64; 3], t_kick: f64) {
-        let m = tree.mass[slot];
-        let elapsed = t_kick - self.fit_time;
-        for id in tree.ancestors(slot) {
-            let node_mass = tree.nodes[id].mass;
-            if node_mass > 0.0 {
-                let w = m / node_mass;
-                let change = [w * dv[0], w * dv[1], w * dv[2]];
+    /// Records the kicks `dv` (AU per code time) of the particles in
+    /// `slots` (ascending) at time `t_kick`, whose velocities (slot order)
+    /// are now `velocity`: every node above them changes its mean velocity
+    /// by their momentum change over its mass, keeps its centre of mass
+    /// where it is at `t_kick`, and widens its spread bound if needed. One
+    /// visit per node above a kicked particle, from the leaves up.
+    pub fn kick_all(
+        &mut self,
+        tree: &Tree,
+        slots: &[u32],
+        dv: &[[f64; 3]],
+        velocity: &[[f64; 3]],
+        t_kick: f64,
+    ) {
+        if !slots.is_empty() {
+            let kicks = Kicks { slots, dv, velocity, elapsed: t_kick - self.fit_time };
+            self.kick_node(tree, 0, &kicks);
+        }
+    }
+
+    /// `kick_all` for node `id` and the kicks within it; returns their
+    /// momentum change and the box of the kicked particles' new velocities.
+    fn kick_node(&mut self, tree: &Tree, id: usize, kicks: &Kicks<'_>) -> ([f64; 3], Bounds) {
+        let node = &tree.nodes[id];
+        let mut momentum = [0.0; 3];
+        let mut velocities = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        let mut widen = |(lo, hi): Bounds| {
+            for a in 0..3 {
+                velocities.0[a] = velocities.0[a].min(lo[a]);
+                velocities.1[a] = velocities.1[a].max(hi[a]);
+            }
+        };
+        if node.is_leaf() {
+            for (&s, dv) in kicks.slots.iter().zip(kicks.dv) {
+                let m = tree.mass[s as usize];
                 for a in 0..3 {
-                    self.velocity[id][a] += change[a];
-                    self.offset[id][a] -= change[a] * elapsed;
+                    momentum[a] += m * dv[a];
                 }
-                let own = norm(difference(v_new, self.velocity[id]));
-                self.spread[id] = (self.spread[id] + norm(change)).max(own);
+                let v = kicks.velocity[s as usize];
+                widen((v, v));
+            }
+        } else {
+            let right_start = tree.nodes[node.right as usize].start;
+            let split = kicks.slots.partition_point(|&s| s < right_start);
+            for (child, part) in
+                [(node.left, kicks.range(0, split)), (node.right, kicks.range_from(split))]
+            {
+                if !part.slots.is_empty() {
+                    let (child_momentum, child_velocities) =
+                        self.kick_node(tree, child as usize, &part);
+                    for a in 0..3 {
+                        momentum[a] += child_momentum[a];
+                    }
+                    widen(child_velocities);
+                }
             }
         }
+        if node.mass > 0.0 {
+            let change: [f64; 3] = std::array::from_fn(|a| momentum[a] / node.mass);
+            for a in 0..3 {
+                self.velocity[id][a] += change[a];
+                self.offset[id][a] -= change[a] * kicks.elapsed;
+            }
+            self.spread[id] += norm(change);
+        }
+        // The kicked particles' velocities lie within their box, hence no
+        // farther from the mean than its farthest corner.
+        let mean = self.velocity[id];
+        let corner: [f64; 3] =
+            std::array::from_fn(|a| (mean[a] - velocities.0[a]).max(velocities.1[a] - mean[a]));
+        self.spread[id] = self.spread[id].max(norm(corner));
+        (momentum, velocities)
+    }
+}
+
+/// Kicks of particles in ascending slots (`Drift::kick_all`).
+struct Kicks<'a> {
+    slots: &'a [u32],
+    dv: &'a [[f64; 3]],
+    velocity: &'a [[f64; 3]],
+    elapsed: f64,
+}
+
+impl<'a> Kicks<'a> {
+    /// Kicks `a..b`.
+    fn range(&self, a: usize, b: usize) -> Kicks<'a> {
+        Kicks { slots: &self.slots[a..b], dv: &self.dv[a..b], ..*self }
+    }
+
+    /// Kicks `a..`.
+    fn range_from(&self, a: usize) -> Kicks<'a> {
+        self.range(a, self.slots.len())
     }
 }
 
