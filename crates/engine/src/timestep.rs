@@ -45,9 +45,11 @@ pub fn rung_step(base_step: f64, rung: u8) -> f64 {
 
 /// The shallowest rung whose step does not exceed `limit`, at most `max_rung`.
 pub fn rung_for_limit(limit: f64, base_step: f64, max_rung: u8) -> u8 {
-    let mut rung = 0;
-    while rung < max_rung && rung_step(base_step, rung) > limit {
+    // Halving is exact: `step` is `rung_step(base_step, rung)` without a division.
+    let (mut rung, mut step) = (0, base_step);
+    while rung < max_rung && step > limit {
         rung += 1;
+        step *= 0.5;
     }
     rung
 }

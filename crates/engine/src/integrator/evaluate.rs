@@ -7,6 +7,8 @@
 //! the middle of their step with their latest acceleration, and their
 //! density, pressure and smoothing length from their latest evaluation.
 
+use std::sync::atomic::AtomicU32;
+use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -128,12 +130,12 @@ macro_rules! with_frame {
 /// Positions and velocities of the gas at the time of a sub-step, written
 /// for the particles the SPH sums will read (slot order; the others hold
 /// whatever an earlier sub-step left). `stamp[s] == current` marks those
-/// written for the present one.
+/// written for the present one; the thread that sets it writes them.
 #[derive(Default)]
 pub(super) struct Prediction {
     position: Vec<[f64; 3]>,
     velocity: Vec<[f64; 3]>,
-    stamp: Vec<u32>,
+    stamp: Vec<AtomicU32>,
     current: u32,
 }
 
@@ -144,13 +146,31 @@ impl Prediction {
             *self = Prediction {
                 position: vec![[0.0; 3]; n],
                 velocity: vec![[0.0; 3]; n],
-                stamp: vec![0; n],
+                stamp: (0..n).map(|_| AtomicU32::new(0)).collect(),
                 current: 0,
             };
         }
         self.current += 1;
     }
+
+    /// True for the one caller that first marks `slot` written in this sub-step.
+    #[inline]
+    fn claim(&self, slot: usize) -> bool {
+        let stamp = &self.stamp[slot];
+        stamp.load(Relaxed) != self.current && stamp.swap(self.current, Relaxed) != self.current
+    }
 }
+
+/// Where the threads of `predict_neighbourhood` write the predictions: each
+/// slot by the one thread that claimed it.
+struct PredictionRows {
+    position: *mut [f64; 3],
+    velocity: *mut [f64; 3],
+}
+
+// SAFETY: the rows are written only at slots claimed (`Prediction::claim`),
+// each by one thread, and read only after every thread has finished.
+unsafe impl Sync for PredictionRows {}
 
 /// The gas as the SPH sums see it at one time, read from where
 /// `predict_neighbourhood` wrote it: a particle is predicted once per
@@ -222,17 +242,23 @@ impl System {
             *half = 0.5 * rung_step(self.numerics.base_step, rung as u8);
         }
         let g = &self.gas;
+        let rows =
+            PredictionRows { position: p.position.as_mut_ptr(), velocity: p.velocity.as_mut_ptr() };
+        let (claims, rows) = (&p, &rows);
         with_frame!(self, t, fitted, frame => {
-            for &b in gas.iter().chain(neighbours.members()) {
+            gas.par_iter().chain(neighbours.members().par_iter()).with_min_len(4096).for_each(|&b| {
                 let b = b as usize;
-                if p.stamp[b] != p.current {
-                    p.stamp[b] = p.current;
-                    p.position[b] = frame.position(b);
+                if claims.claim(b) {
                     let since_middle = t - g.kick_time[b] - half_step[g.rung[b] as usize];
                     let (v, a) = (g.velocity[b], g.acceleration[b]);
-                    p.velocity[b] = std::array::from_fn(|c| v[c] + a[c] * since_middle);
+                    // SAFETY: b is a gas slot (below the rows' length, `begin`),
+                    // claimed by this thread alone (see `PredictionRows`).
+                    unsafe {
+                        rows.position.add(b).write(frame.position(b));
+                        rows.velocity.add(b).write(std::array::from_fn(|c| v[c] + a[c] * since_middle));
+                    }
                 }
-            }
+            });
         });
         self.prediction = p;
     }

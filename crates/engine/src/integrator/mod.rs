@@ -31,6 +31,8 @@ mod state;
 
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 pub use state::{GasFields, Motion};
 
 use crate::ensure_argument;
@@ -626,7 +628,7 @@ impl System {
         let adiabatic = self.physics.eos.is_adiabatic();
         let f = &self.gas_fields;
         let limits: Vec<f64> = gas
-            .iter()
+            .par_iter()
             .map(|&s| {
                 let s = s as usize;
                 let h = f.h[s];
