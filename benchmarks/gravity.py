@@ -5,8 +5,10 @@ Run by hand (``.venv/bin/python benchmarks/gravity.py``; pytreegrav from
 (disk self-gravity only, no star), with every code warmed up first and
 each tree timed as the best of ``--repeats`` calls, prints the time and
 the relative acceleration errors of protodisk's tree, of direct
-summation, and of pytreegrav's quadrupole tree at the same θ, and
-the ratios of times measured in the same run. pytreegrav also runs at the
+summation, of the thesis code's tree that SPEC §3 asks to match (its
+model in ``tests/reference_tree.py``, accuracy only, on the particles of a
+sample of its buckets, up to 1e5), and of pytreegrav's quadrupole tree at
+the same θ, and the ratios of times measured in the same run. pytreegrav also runs at the
 smaller θ of ``--pytreegrav-thetas``, for a comparison at equal accuracy
 (the two codes define θ differently). The reference is direct summation up
 to 1e5 and protodisk's tree at θ = 0.2 (errors ~1e-7) at 1e6. Last, the
@@ -18,13 +20,19 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from protodisk import gravity
 from protodisk.gravity import relative_errors
 from protodisk.gravity import standard_disk_point_masses as standard_disk
+
+# The model of SPEC §3's reference tree lives beside the tests that use it.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import reference_tree  # noqa: E402
 
 
 def timed(function, *args, repeats: int = 1, **kwargs):
@@ -48,6 +56,13 @@ def main() -> None:
         type=int,
         default=3,
         help="tree timings are the best of this many calls (the machine's speed drifts)",
+    )
+    parser.add_argument(
+        "--reference-buckets",
+        type=int,
+        default=200,
+        help="buckets of the thesis code's tree (tests/reference_tree.py) whose particles'"
+        " errors are measured, up to N = 1e5 (0: none)",
     )
     args = parser.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", str(args.threads))
@@ -100,6 +115,21 @@ def main() -> None:
             f"{n:>9} {'protodisk tree':<22} {tree_s:>9.3f} {np.median(errors):>11.2e} "
             f"{np.percentile(errors, 99):>9.2e}"
         )
+        if n <= 100_000 and args.reference_buckets > 0:
+            count = reference_tree.leaf_count(pos, mass, softening)
+            buckets = np.random.default_rng(0).choice(
+                count, size=min(count, args.reference_buckets), replace=False
+            )
+            theirs, targets = reference_tree.accelerations(
+                pos, mass, softening, args.theta, reference, buckets
+            )
+            their_errors = relative_errors(theirs, reference[targets])
+            print(
+                f"{n:>9} {'thesis tree (SPEC §3)':<22} {'-':>9} "
+                f"{np.median(their_errors):>11.2e} {np.percentile(their_errors, 99):>9.2e}"
+                f"  (on {len(targets)} particles; protodisk there: "
+                f"{np.median(errors[targets]):.2e}, {np.percentile(errors[targets], 99):.2e})"
+            )
         if pytreegrav is not None:
             # pytreegrav's softening is the kernel's support radius, 2ε.
             ptg, ptg_s = timed(
