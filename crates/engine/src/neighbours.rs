@@ -28,6 +28,11 @@ impl<T> Default for Runs<T> {
 }
 
 impl<T: Copy + Default> Runs<T> {
+    /// No list yet, with room for `lists` lists of `members` members in all.
+    pub fn with_capacity(lists: usize, members: usize) -> Self {
+        Runs { ends: Vec::with_capacity(lists), members: Vec::with_capacity(members) }
+    }
+
     /// Number of lists.
     pub fn len(&self) -> usize {
         self.ends.len()

@@ -7,6 +7,7 @@
 //! the middle of their step with their latest acceleration, and their
 //! density, pressure and smoothing length from their latest evaluation.
 
+use std::cell::RefCell;
 use std::sync::atomic::AtomicU32;
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
@@ -82,6 +83,16 @@ impl GroupSearch {
         };
         found.h.push(h);
     }
+}
+
+/// Room reserved per particle for its candidates (about 50 at the usual 32
+/// neighbours), so that a group's list rarely grows while it is filled.
+const CANDIDATES_PER_PARTICLE: usize = 64;
+
+thread_local! {
+    /// Each thread's scratch space for the groups it searches, kept from one
+    /// sub-step to the next (it holds no result).
+    static SEARCH: RefCell<GroupSearch> = RefCell::default();
 }
 
 /// Most particles in a node whose active gas is searched together: a few
@@ -335,13 +346,13 @@ impl System {
         let groups = search_groups(tree, gas);
         let found: Vec<GroupFound> = with_frame!(self, t, fitted, frame => groups
             .par_iter()
-            .map_init(GroupSearch::default, |search, &group| {
+            .map(|&group| SEARCH.with_borrow_mut(|search| {
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
                 search.gathered.gather(frame, group, group_reach, scale, previous, reach_max);
                 let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
-                    candidates: Runs::default(),
+                    candidates: Runs::with_capacity(group.len(), group.len() * CANDIDATES_PER_PARTICLE),
                     complete: true,
                 };
                 for &s in group {
@@ -349,7 +360,7 @@ impl System {
                     search.smoothing_and_candidates(frame, s as usize, radius, k, &mut found);
                 }
                 found
-            })
+            }))
             .collect());
         let complete = found.iter().all(|group| group.complete);
         for (&s, h) in gas.iter().zip(found.iter().flat_map(|group| &group.h)) {
@@ -367,7 +378,8 @@ impl System {
             .par_iter()
             .zip(&groups)
             .map_init(Vec::new, |near, (found, &group)| {
-                let mut lists = NeighbourLists::default();
+                let mut lists =
+                    NeighbourLists::with_capacity(group.len(), found.candidates.members().len());
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
                     if complete {

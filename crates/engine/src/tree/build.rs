@@ -55,7 +55,7 @@ fn subtree(
     // their own joined in the serial order.
     let right_id = if count >= PARALLEL_MIN_PARTICLES {
         let build = |slots: &mut [u32], start: usize| {
-            let mut own = Vec::new();
+            let mut own = Vec::with_capacity(2 * slots.len() / bucket_size + 1);
             subtree(&mut own, position, slots, start, bucket_size, depth + 1);
             own
         };
