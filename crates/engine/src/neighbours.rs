@@ -289,7 +289,7 @@ fn for_leaves_within_reach(
 }
 
 /// Relative margin on the squared reach of the test against a group's box.
-const BOX_MARGIN: f64 = 1e-12;
+pub(crate) const BOX_MARGIN: f64 = 1e-12;
 
 /// Particles gathered near a group (`near_box`), side by side for a vector
 /// scan: slots, positions (AU) and the square of each one's reach.
@@ -419,7 +419,7 @@ impl Gathered {
 }
 
 /// The smallest box holding `points`.
-fn bounding_box(points: impl Iterator<Item = [f64; 3]>) -> Bounds {
+pub(crate) fn bounding_box(points: impl Iterator<Item = [f64; 3]>) -> Bounds {
     points.fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(lo, hi), x| {
         (std::array::from_fn(|a| lo[a].min(x[a])), std::array::from_fn(|a| hi[a].max(x[a])))
     })

@@ -18,26 +18,30 @@ use super::{System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
-use crate::neighbours::{kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists, Runs};
+use crate::neighbours::{
+    bounding_box, kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists, Runs,
+    BOX_MARGIN,
+};
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
 use crate::timestep::rung_step;
-use crate::tree::{Drifted, Fitted, Frame, Tree};
+use crate::tree::{point_box_distance2, Drifted, Fitted, Frame, Tree};
 
 /// The radius, per previous smoothing length, within which a particle's new
-/// 2h is sought first: 1.1 × its previous 2h (a tenth more than it can grow
-/// in the usual sub-step).
-const SEARCH_RADIUS_PER_H: f64 = 2.2;
+/// 2h is sought first: 1.05 × its previous 2h. The few that outgrow it in a
+/// sub-step are searched again, with the groups they reach (measured at
+/// 1e5: 2.2 gathers 8 % more for nothing, 2.0 is outgrown by most).
+const SEARCH_RADIUS_PER_H: f64 = 2.1;
 
 /// What the search of one group's active gas found: each particle's h and
 /// the candidates for its neighbour list (slots and squared distances),
-/// unless some particle's n-th neighbour lay beyond its search radius
-/// (`complete` false).
+/// and the slots whose n-th neighbour lay beyond their search radius (their
+/// candidates left empty).
 struct GroupFound {
     h: Vec<f64>,
     candidates: Runs<(u32, f64)>,
-    complete: bool,
+    outgrown: Vec<u32>,
 }
 
 /// The particles near one search group (`Gathered`), where the frame puts
@@ -53,7 +57,7 @@ impl GroupSearch {
     /// Adds to `found` h of slot `s` of the group (half the distance to its
     /// k-th nearest neighbour) and, when that neighbour lies within
     /// `radius`, the candidates for its neighbour list; beyond, h from a
-    /// widening search (and `found` is no longer complete).
+    /// widening search (and `s` is listed as outgrown).
     fn smoothing_and_candidates<F: Frame>(
         &mut self,
         frame: &F,
@@ -77,7 +81,7 @@ impl GroupSearch {
             found.candidates.push(&self.near);
             0.5 * kth.sqrt()
         } else {
-            found.complete = false;
+            found.outgrown.push(s as u32);
             found.candidates.push(&[]);
             0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances)
         };
@@ -123,6 +127,31 @@ fn search_groups<'a>(tree: &Tree, gas: &'a [u32]) -> Vec<&'a [u32]> {
         rest = tail;
     }
     groups
+}
+
+/// Most particles outgrowing their search radius in one sub-step that are
+/// told apart group by group (`reached_by_outgrown`); beyond, as at the
+/// first evaluation of a run, every group's lists are gathered anew.
+const OUTGROWN_CHECKED: usize = 64;
+
+/// True when the candidates of `group` may miss a neighbour: some particle
+/// of `outgrown` (whose new 2h exceeds the reach its candidates were
+/// gathered with) lies within its new 2h of the group's box, or there are
+/// too many of them to check. Any other pair within 2 max(h_a, h_b) lies
+/// within the reach of one of the two as gathered.
+fn reached_by_outgrown<F: Frame>(frame: &F, group: &[u32], outgrown: &[u32], h: &[f64]) -> bool {
+    if outgrown.is_empty() {
+        return false;
+    }
+    if outgrown.len() > OUTGROWN_CHECKED {
+        return true;
+    }
+    let members_box = bounding_box(group.iter().map(|&s| frame.position(s as usize)));
+    outgrown.iter().any(|&b| {
+        let reach = 2.0 * h[b as usize];
+        point_box_distance2(frame.position(b as usize), members_box)
+            < reach * reach * (1.0 + BOX_MARGIN)
+    })
 }
 
 /// Runs `$body` with `$frame` bound to the gas tree as fitted, or drifted to `$t`.
@@ -332,9 +361,9 @@ impl System {
     /// what may be so for any of its particles (near the box of its active
     /// members), and each picks its own. A
     /// particle whose n-th neighbour lies beyond its search radius is found
-    /// by a widening search, and then every list is gathered anew with the
-    /// new h (two walks per particle, as without this shortcut). Either way
-    /// the lists and h are the same bits.
+    /// by a widening search, and then the lists of the groups it may reach
+    /// are gathered anew with the new h (two walks per particle, as without
+    /// this shortcut). Either way the lists and h are the same bits.
     fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> NeighbourLists {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
@@ -353,7 +382,7 @@ impl System {
                 let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
                     candidates: Runs::with_capacity(group.len(), group.len() * CANDIDATES_PER_PARTICLE),
-                    complete: true,
+                    outgrown: Vec::new(),
                 };
                 for &s in group {
                     let radius = SEARCH_RADIUS_PER_H * previous[s as usize];
@@ -362,7 +391,8 @@ impl System {
                 found
             }))
             .collect());
-        let complete = found.iter().all(|group| group.complete);
+        let outgrown: Vec<u32> =
+            found.iter().flat_map(|group| group.outgrown.iter().copied()).collect();
         for (&s, h) in gas.iter().zip(found.iter().flat_map(|group| &group.h)) {
             self.gas_fields.h[s as usize] = *h;
             for id in self.tree.ancestors(s as usize) {
@@ -380,9 +410,10 @@ impl System {
             .map_init(Vec::new, |near, (found, &group)| {
                 let mut lists =
                     NeighbourLists::with_capacity(group.len(), found.candidates.members().len());
+                let from_candidates = !reached_by_outgrown(frame, group, &outgrown, h);
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
-                    if complete {
+                    if from_candidates {
                         lists.push_kept(found.candidates.get(i), |(b, _)| b, |(b, d2)| {
                             let reach = 2.0 * h[s].max(h[b as usize]);
                             d2 < reach * reach
@@ -675,7 +706,22 @@ mod tests {
         // Between rebuilds: every third particle active, the tree drifted.
         let t = system.time + system.numerics.base_step / 512.0;
         let active: Vec<u32> = (0..system.gas.len() as u32).step_by(3).collect();
-        let lists = system.neighbour_phase(t, &active, false);
+        assert_lists_of_all_pairs(&mut system, t, &active);
+        // Some particles outgrow their search radius (their previous h made
+        // too small): a few, whose groups and those they reach are gathered
+        // anew, then more than are told apart (every group gathered anew).
+        for every in [40, 5] {
+            for &s in active.iter().step_by(every) {
+                system.gas_fields.h[s as usize] *= 0.5;
+            }
+            assert_lists_of_all_pairs(&mut system, t, &active);
+        }
+    }
+
+    /// The neighbour phase at `t` for `active` gives the h and the lists of
+    /// a search over all pairs.
+    fn assert_lists_of_all_pairs(system: &mut System, t: f64, active: &[u32]) {
+        let lists = system.neighbour_phase(t, active, false);
         let frame = system.drifted(t);
         let position: Vec<[f64; 3]> = (0..system.gas.len()).map(|s| frame.position(s)).collect();
         let (h, k) = (&system.gas_fields.h, system.physics.sph.n_neighbours);
