@@ -229,11 +229,7 @@ impl<F: Frame> Walk<'_, F> {
 /// pairs are near: see `NearSlice`).
 struct Sources {
     centre: [f64; 3],
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-    mass: Vec<f32>,
-    softening: Vec<f32>,
+    columns: Columns<f32>,
     /// For each particle of the target group, the index of its own entry.
     own_entry: Vec<Option<usize>>,
 }
@@ -250,17 +246,17 @@ impl Sources {
         let room = || Vec::with_capacity(total);
         let mut out = Sources {
             centre,
-            x: room(),
-            y: room(),
-            z: room(),
-            mass: room(),
-            softening: room(),
+            columns: Columns {
+                x: vec![0.0; total],
+                y: vec![0.0; total],
+                z: vec![0.0; total],
+                mass: room(),
+                softening: room(),
+            },
             own_entry: vec![None; group.count()],
         };
         let own = group.start as usize..group.end as usize;
-        out.x.resize(total, 0.0);
-        out.y.resize(total, 0.0);
-        out.z.resize(total, 0.0);
+        let columns = &mut out.columns;
         let mut first = 0;
         for &(start, end) in ranges {
             let (start, end) = (start as usize, end as usize);
@@ -269,9 +265,9 @@ impl Sources {
             }
             let n = end - start;
             let (x, y, z) = (
-                &mut out.x[first..first + n],
-                &mut out.y[first..first + n],
-                &mut out.z[first..first + n],
+                &mut columns.x[first..first + n],
+                &mut columns.y[first..first + n],
+                &mut columns.z[first..first + n],
             );
             for (k, j) in (start..end).enumerate() {
                 let p = frame.position(j);
@@ -279,8 +275,8 @@ impl Sources {
                 y[k] = (p[1] - centre[1]) as f32;
                 z[k] = (p[2] - centre[2]) as f32;
             }
-            out.mass.extend(tree.mass[start..end].iter().map(|&m| m as f32));
-            out.softening.extend(tree.softening[start..end].iter().map(|&e| e as f32));
+            columns.mass.extend(tree.mass[start..end].iter().map(|&m| m as f32));
+            columns.softening.extend(tree.softening[start..end].iter().map(|&e| e as f32));
             first += n;
         }
         out
@@ -295,22 +291,15 @@ impl Sources {
         match self.own_entry[member] {
             Some(p) => {
                 lanes.add(x, eps, self.range(0, p));
-                lanes.add(x, eps, self.range(p + 1, self.x.len()));
+                lanes.add(x, eps, self.range(p + 1, self.columns.x.len()));
             }
-            None => lanes.add(x, eps, self.range(0, self.x.len())),
+            None => lanes.add(x, eps, self.range(0, self.columns.x.len())),
         }
         lanes.total()
     }
 
     fn range(&self, a: usize, b: usize) -> NearSlice<'_> {
-        SourceSlice {
-            x: &self.x,
-            y: &self.y,
-            z: &self.z,
-            mass: &self.mass,
-            softening: &self.softening,
-        }
-        .range(a, b)
+        self.columns.all().range(a, b)
     }
 }
 
@@ -393,12 +382,24 @@ pub fn tree_field(particles: PointMasses<'_>, theta: f64) -> Result<GravityField
 }
 
 /// Positions, masses and softenings side by side, for the pair sums.
-struct Columns {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    mass: Vec<f64>,
-    softening: Vec<f64>,
+struct Columns<T = f64> {
+    x: Vec<T>,
+    y: Vec<T>,
+    z: Vec<T>,
+    mass: Vec<T>,
+    softening: Vec<T>,
+}
+
+impl<T> Columns<T> {
+    fn all(&self) -> SourceSlice<'_, T> {
+        SourceSlice {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            mass: &self.mass,
+            softening: &self.softening,
+        }
+    }
 }
 
 impl Columns {
@@ -415,16 +416,6 @@ impl Columns {
             z: pick(&|i| particles.position[i][2]),
             mass: pick(&|i| particles.mass[i]),
             softening: pick(&|i| particles.softening[i]),
-        }
-    }
-
-    fn all(&self) -> SourceSlice<'_> {
-        SourceSlice {
-            x: &self.x,
-            y: &self.y,
-            z: &self.z,
-            mass: &self.mass,
-            softening: &self.softening,
         }
     }
 }
