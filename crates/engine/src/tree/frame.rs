@@ -3,8 +3,8 @@
 //! Between two rebuilds particles move on straight lines between their kicks
 //! (kick–drift–kick), so each cell's centre of mass moves with the cell's
 //! mean velocity, exactly, as long as that velocity is updated whenever one
-//! of its particles is kicked (`Drift::kick`, along the path to the root:
-//! O(depth) per kicked particle). The spread of velocities about that mean,
+//! of its particles is kicked (`Drift::kick_all`: the kicks of a sub-step,
+//! once per node above them). The spread of velocities about that mean,
 //! bounded per cell, bounds how far the cell's particles can have moved
 //! relative to its centre of mass, so boxes and radii grow by
 //! `spread · (t − t_fit)` and every search stays conservative. Multipole
