@@ -116,12 +116,8 @@ def main() -> None:
             f"{np.percentile(errors, 99):>9.2e}"
         )
         if n <= 100_000 and args.reference_buckets > 0:
-            count = reference_tree.leaf_count(pos, mass, softening)
-            buckets = np.random.default_rng(0).choice(
-                count, size=min(count, args.reference_buckets), replace=False
-            )
             theirs, targets = reference_tree.accelerations(
-                pos, mass, softening, args.theta, reference, buckets
+                pos, mass, softening, args.theta, reference, args.reference_buckets
             )
             their_errors = relative_errors(theirs, reference[targets])
             print(

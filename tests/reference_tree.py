@@ -129,14 +129,21 @@ def accelerations(
     softening: np.ndarray,
     theta: float,
     direct: np.ndarray,
-    buckets: np.ndarray | None = None,
+    sample: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The reference tree's accelerations (AU per code time², G = 1) of the
-    particles of `buckets` (indices into its leaves, all when None), from
-    `direct`, the accelerations by direct summation; and those particles."""
+    particles of `sample` of its buckets (drawn with seed 0; all when None),
+    from `direct`, the accelerations by direct summation; and those
+    particles."""
     cells, order = build(pos, mass, softening)
     leaves = [cell for cell in cells if not cell.children]
-    chosen = range(len(leaves)) if buckets is None else buckets
+    chosen = (
+        range(len(leaves))
+        if sample is None
+        else np.random.default_rng(0).choice(
+            len(leaves), size=min(sample, len(leaves)), replace=False
+        )
+    )
     targets_all, acc_all = [], []
     for k in chosen:
         bucket = leaves[k]
@@ -151,9 +158,3 @@ def accelerations(
         targets_all.append(targets)
         acc_all.append(direct[targets] + error)
     return np.concatenate(acc_all), np.concatenate(targets_all)
-
-
-def leaf_count(pos: np.ndarray, mass: np.ndarray, softening: np.ndarray) -> int:
-    """Number of buckets of the reference tree."""
-    cells, _ = build(pos, mass, softening)
-    return sum(1 for cell in cells if not cell.children)

@@ -30,10 +30,7 @@ def test_tree_matches_or_beats_the_reference_tree(disk_10k, theta):
     # particles of 200 of its buckets (1600 targets), bound ours there.
     pos, mass, softening = disk_10k
     direct, _ = gravity.accelerations(pos, mass, softening, method="direct")
-    buckets = np.random.default_rng(0).choice(
-        reference_tree.leaf_count(pos, mass, softening), size=200, replace=False
-    )
-    theirs, targets = reference_tree.accelerations(pos, mass, softening, theta, direct, buckets)
+    theirs, targets = reference_tree.accelerations(pos, mass, softening, theta, direct, 200)
     ours, _ = gravity.accelerations(pos, mass, softening, theta=theta)
     their_errors = relative_errors(theirs, direct[targets])
     our_errors = relative_errors(ours[targets], direct[targets])

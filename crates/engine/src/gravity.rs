@@ -16,8 +16,8 @@
 //! (hexadecapole moments, its opening sphere, buckets of 8); A is set so
 //! that on the standard disk both the median and the 99th percentile of the
 //! errors stay below that tree's at the same θ, with a margin (at θ = 0.7 and
-//! N = 1e4: median 2.8e-4 against its 7.7e-4, 99th percentile 3.2e-3
-//! against 4.1e-3; at 1e5 2.1e-4 and 2.0e-3 against 6.2e-4 and 3.9e-3;
+//! N = 1e4: median 2.6e-4 against its 7.8e-4, 99th percentile 3.0e-3
+//! against 4.4e-3; at 1e5 2.0e-4 and 1.8e-3 against 6.2e-4 and 2.8e-3;
 //! `tests/test_gravity.py` holds the comparison). A stricter A buys accuracy
 //! the SPEC does not ask for with pairs summed directly: 0.64 gave errors
 //! 4.5 times smaller at 1.5 times the gravity time of a block step. Accepted cells
@@ -341,11 +341,16 @@ pub fn tree_field(particles: PointMasses<'_>, theta: f64) -> Result<GravityField
         (0..n).partition(|&i| particles.mass[i] > heavy_above);
     let mut field = GravityField { acceleration: vec![[0.0; 3]; n], potential: vec![0.0; n] };
     if !light.is_empty() {
+        // A copy of the light particles only where some are heavy.
         let pick = |column: &[f64]| light.iter().map(|&i| column[i]).collect::<Vec<f64>>();
-        let position: Vec<[f64; 3]> = light.iter().map(|&i| particles.position[i]).collect();
-        let (mass, softening) = (pick(particles.mass), pick(particles.softening));
-        let light_particles =
-            PointMasses { position: &position, mass: &mass, softening: &softening };
+        let copy = (!heavy.is_empty()).then(|| {
+            let position: Vec<[f64; 3]> = light.iter().map(|&i| particles.position[i]).collect();
+            (position, pick(particles.mass), pick(particles.softening))
+        });
+        let light_particles = match &copy {
+            Some((position, mass, softening)) => PointMasses { position, mass, softening },
+            None => particles,
+        };
         let tree = Tree::build(light_particles, DEFAULT_BUCKET_SIZE);
         let by_slot = tree_field_by_slot(&tree, theta);
         for (&k, (a, p)) in tree.order.iter().zip(by_slot) {
