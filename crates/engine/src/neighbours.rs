@@ -69,7 +69,7 @@ impl<T: Copy + Default> Runs<T> {
     /// (a neighbour is kept or not about as often as not).
     pub fn push_kept<C: Copy>(
         &mut self,
-        candidates: &[C],
+        candidates: impl ExactSizeIterator<Item = C>,
         member: impl Fn(C) -> T,
         keep: impl Fn(C) -> bool,
     ) {
@@ -77,7 +77,7 @@ impl<T: Copy + Default> Runs<T> {
         self.members.resize(start + candidates.len(), T::default());
         let room = &mut self.members[start..];
         let mut kept = 0;
-        for &c in candidates {
+        for c in candidates {
             room[kept] = member(c);
             kept += keep(c) as usize;
         }
@@ -97,6 +97,149 @@ impl<T: Copy + Default> Runs<T> {
         self.members.extend_from_slice(&other.members);
         self.ends.extend(other.ends.iter().map(|&end| end + offset));
     }
+}
+
+/// Candidates for the neighbour lists of a sequence of particles, one run
+/// per particle of slots and their squared distances (side by side, for the
+/// vector scan that writes them); the run after the last closed one is open
+/// for appending.
+#[derive(Default)]
+pub struct Candidates {
+    ends: Vec<usize>,
+    slots: Vec<u32>,
+    distance2: Vec<f64>,
+}
+
+impl Candidates {
+    /// No run yet, with room for `runs` runs of `members` members in all.
+    pub fn with_capacity(runs: usize, members: usize) -> Self {
+        Candidates {
+            ends: Vec::with_capacity(runs),
+            slots: Vec::with_capacity(members),
+            distance2: Vec::with_capacity(members),
+        }
+    }
+
+    /// Members in all, the open run's included.
+    pub fn members_len(&self) -> usize {
+        self.slots.len()
+    }
+
+    fn run(&self, start: usize, end: usize) -> (&[u32], &[f64]) {
+        (&self.slots[start..end], &self.distance2[start..end])
+    }
+
+    /// Closed run `i`: slots and squared distances.
+    pub fn get(&self, i: usize) -> (&[u32], &[f64]) {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        self.run(start, self.ends[i])
+    }
+
+    fn open_start(&self) -> usize {
+        self.ends.last().copied().unwrap_or(0)
+    }
+
+    /// The open run.
+    pub fn open(&self) -> (&[u32], &[f64]) {
+        self.run(self.open_start(), self.slots.len())
+    }
+
+    /// Appends a member to the open run.
+    pub fn push(&mut self, slot: u32, distance2: f64) {
+        self.slots.push(slot);
+        self.distance2.push(distance2);
+    }
+
+    /// Closes the open run as it is.
+    pub fn close(&mut self) {
+        self.ends.push(self.slots.len());
+    }
+
+    /// Closes the open run emptied.
+    pub fn close_empty(&mut self) {
+        let start = self.open_start();
+        self.slots.truncate(start);
+        self.distance2.truncate(start);
+        self.close();
+    }
+}
+
+/// Most values `kth_smallest_near` takes, and most values it moves past on
+/// either side of its guess, before it selects instead.
+const NEAR_VALUES_MAX: usize = 64;
+const NEAR_STEPS_MAX: usize = 8;
+
+/// The `k`-th smallest (from 1) of `values` (not negative, such as squared
+/// distances), the value `select_nth_unstable_by(k - 1, f64::total_cmp)`
+/// puts in place, found faster when `guess` lies within a few values of it
+/// (the previous 2h beside the new one): only the side of the guess that
+/// holds it is searched, by taking its largest (or smallest) value out
+/// until the count is reached, without a branch per value.
+pub(crate) fn kth_smallest_near(values: &mut [f64], k: usize, guess: f64) -> f64 {
+    assert!(k >= 1 && k <= values.len(), "k = {k} of {} values", values.len());
+    debug_assert!(values.iter().all(|&v| v.is_nan() || v >= 0.0));
+    if values.len() <= NEAR_VALUES_MAX {
+        if let Some(kth) = kth_by_extraction(values, k, guess) {
+            return kth;
+        }
+    }
+    *values.select_nth_unstable_by(k - 1, f64::total_cmp).1
+}
+
+/// `kth_smallest_near` when the k-th value lies fewer than `NEAR_STEPS_MAX`
+/// values from the guess and no value is NaN; None otherwise.
+fn kth_by_extraction(values: &[f64], k: usize, guess: f64) -> Option<f64> {
+    let mut below = 0;
+    let mut ordered = 0;
+    for &v in values {
+        below += (v < guess) as usize;
+        ordered += (v >= guess) as usize;
+    }
+    if ordered + below != values.len() {
+        return None;
+    }
+    if below >= k {
+        (below - k < NEAR_STEPS_MAX).then(|| taken_last::<true>(values, guess, below - k + 1))
+    } else {
+        (k - below <= NEAR_STEPS_MAX).then(|| taken_last::<false>(values, guess, k - below))
+    }
+}
+
+/// The `steps`-th largest of the values below `guess` (`FROM_TOP`), or the
+/// `steps`-th smallest of those at or above it.
+fn taken_last<const FROM_TOP: bool>(values: &[f64], guess: f64, steps: usize) -> f64 {
+    // The answer's side, the rest and the padding to whole lanes never taken.
+    let padding = if FROM_TOP { f64::NEG_INFINITY } else { f64::INFINITY };
+    let mut side = [padding; NEAR_VALUES_MAX];
+    for (kept, &v) in side.iter_mut().zip(values) {
+        let on_side = if FROM_TOP { v < guess } else { v >= guess };
+        *kept = if on_side { v } else { padding };
+    }
+    let side = &mut side[..values.len().div_ceil(4) * 4];
+    let pick = |a: f64, b: f64| {
+        if FROM_TOP {
+            if a > b {
+                a
+            } else {
+                b
+            }
+        } else if a < b {
+            a
+        } else {
+            b
+        }
+    };
+    let mut taken = padding;
+    for _ in 0..steps {
+        let mut best = [side[0], side[1], side[2], side[3]];
+        for lane in side[4..].chunks_exact(4) {
+            best = std::array::from_fn(|i| pick(best[i], lane[i]));
+        }
+        taken = pick(pick(best[0], best[1]), pick(best[2], best[3]));
+        let at = side.iter().position(|&v| v == taken).unwrap_or(0);
+        side[at] = padding;
+    }
+    taken
 }
 
 /// A squared distance ordered by `total_cmp`, for the heap.
@@ -202,8 +345,7 @@ pub fn kth_neighbour_distance_near<F: Frame>(
             }
         }
         if scratch.len() >= k {
-            let (_, kth, _) = scratch.select_nth_unstable_by(k - 1, f64::total_cmp);
-            return kth.sqrt();
+            return kth_smallest_near(scratch, k, radius * radius).sqrt();
         }
         if scratch.len() + 1 >= tree.len() || !radius.is_finite() {
             // Everything gathered, or positions gone non-finite: the heap search decides.
@@ -349,17 +491,16 @@ impl Gathered {
         &self.slots
     }
 
-    /// Those closer to `x` than `radius` or their own reach, with their
-    /// squared distances, in the gathered order, into `out`: the test of
-    /// `within_either_reach`, the same bits (max(a, b)² = max(a², b²) for
-    /// a, b ≥ 0, rounding being monotonic).
-    pub fn within_either_reach(&self, x: [f64; 3], radius: f64, out: &mut Vec<(u32, f64)>) {
-        out.clear();
+    /// Appends to the open run of `out` those closer to `x` than `radius`
+    /// or their own reach, with their squared distances, in the gathered
+    /// order: the test of `within_either_reach`, the same bits (max(a, b)² =
+    /// max(a², b²) for a, b ≥ 0, rounding being monotonic).
+    pub fn within_either_reach(&self, x: [f64; 3], radius: f64, out: &mut Candidates) {
         let radius2 = radius * radius;
         #[cfg(target_arch = "x86_64")]
-        let scanned = if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has just been found to support AVX.
-            unsafe { self.within_either_reach_avx(x, radius2, out) }
+        let scanned = if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has just been found to support AVX2.
+            unsafe { self.within_either_reach_avx2(x, radius2, out) }
         } else {
             0
         };
@@ -368,30 +509,34 @@ impl Gathered {
         for j in scanned..self.slots.len() {
             let d2 = distance2(x, [self.x[j], self.y[j], self.z[j]]);
             if d2 < radius2.max(self.reach2[j]) {
-                out.push((self.slots[j], d2));
+                out.push(self.slots[j], d2);
             }
         }
     }
 
-    /// The scan four at a time, without a branch per group (whether a
-    /// candidate is in reach is a coin toss the predictor loses: each is
-    /// written and the count advanced by its test); returns how many
-    /// entries it covered.
+    /// The scan four at a time, without a branch (whether a candidate is in
+    /// reach is a coin toss the predictor loses): the four distances and
+    /// slots are written with those in reach moved to the front, and the
+    /// count advanced by how many they are. Returns how many entries it
+    /// covered.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn within_either_reach_avx(
+    #[target_feature(enable = "avx2")]
+    unsafe fn within_either_reach_avx2(
         &self,
         x: [f64; 3],
         radius2: f64,
-        out: &mut Vec<(u32, f64)>,
+        out: &mut Candidates,
     ) -> usize {
         use std::arch::x86_64::*;
         let whole = self.slots.len() / 4 * 4;
-        out.reserve(whole);
-        let room = out.as_mut_ptr();
+        let start = out.slots.len();
+        out.slots.reserve(whole);
+        out.distance2.reserve(whole);
+        // SAFETY: both columns have room for `start + whole` members.
+        let (slot_room, distance2_room) =
+            unsafe { (out.slots.as_mut_ptr().add(start), out.distance2.as_mut_ptr().add(start)) };
         let (x0, x1, x2) = (_mm256_set1_pd(x[0]), _mm256_set1_pd(x[1]), _mm256_set1_pd(x[2]));
         let radius2 = _mm256_set1_pd(radius2);
-        let mut d2 = [0.0; 4];
         let mut kept = 0;
         for j in (0..whole).step_by(4) {
             // SAFETY: j + 4 <= whole <= the length of every column.
@@ -405,17 +550,61 @@ impl Gathered {
             );
             let limit = _mm256_max_pd(radius2, column(&self.reach2));
             let inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ)) as usize;
-            _mm256_storeu_pd(d2.as_mut_ptr(), squared);
-            for (lane, &d2) in d2.iter().enumerate() {
-                // SAFETY: kept <= j + lane < whole, within the capacity reserved.
-                unsafe { room.add(kept).write((self.slots[j + lane], d2)) };
-                kept += (inside >> lane) & 1;
+            let load_order = |table: &[[i32; 8]; 16]| {
+                // SAFETY: the table's rows are 8 i32, one 256-bit load.
+                unsafe { _mm256_loadu_si256(table[inside].as_ptr().cast()) }
+            };
+            let distances = _mm256_castps_pd(_mm256_permutevar8x32_ps(
+                _mm256_castpd_ps(squared),
+                load_order(&PACK_DOUBLES),
+            ));
+            // SAFETY: j + 4 <= whole, the slots' length; kept <= j, so the
+            // four lanes written lie within the room reserved.
+            unsafe {
+                let slots = _mm_loadu_si128(self.slots.as_ptr().add(j).cast());
+                let slots = _mm256_permutevar8x32_epi32(
+                    _mm256_castsi128_si256(slots),
+                    load_order(&PACK_WORDS),
+                );
+                _mm256_storeu_pd(distance2_room.add(kept), distances);
+                _mm_storeu_si128(slot_room.add(kept).cast(), _mm256_castsi256_si128(slots));
             }
+            kept += inside.count_ones() as usize;
         }
-        // SAFETY: the first `kept` entries have just been written.
-        unsafe { out.set_len(kept) };
+        // SAFETY: the first `kept` entries past `start` have just been written.
+        unsafe {
+            out.slots.set_len(start + kept);
+            out.distance2.set_len(start + kept);
+        }
         whole
     }
+}
+
+/// For each set of four lanes kept (bit i for lane i), the permutation of
+/// 32-bit words that moves them, in order, to the front: of four doubles
+/// (two words each) or of four 32-bit words.
+const PACK_DOUBLES: [[i32; 8]; 16] = pack_order(2);
+const PACK_WORDS: [[i32; 8]; 16] = pack_order(1);
+
+const fn pack_order(words_per_lane: usize) -> [[i32; 8]; 16] {
+    let mut table = [[0; 8]; 16];
+    let mut kept_lanes = 0;
+    while kept_lanes < 16 {
+        let (mut lane, mut to) = (0, 0);
+        while lane < 4 {
+            if (kept_lanes >> lane) & 1 == 1 {
+                let mut word = 0;
+                while word < words_per_lane {
+                    table[kept_lanes][to] = (lane * words_per_lane + word) as i32;
+                    to += 1;
+                    word += 1;
+                }
+            }
+            lane += 1;
+        }
+        kept_lanes += 1;
+    }
+    table
 }
 
 /// The smallest box holding `points`.
@@ -447,7 +636,29 @@ fn near_box<F: Frame>(
 
 #[cfg(test)]
 mod tests {
-    use super::NeighbourLists;
+    use super::{kth_smallest_near, NeighbourLists};
+
+    #[test]
+    fn kth_smallest_near_is_the_selections_value() {
+        // Squared distances with ties (a coarse grid of values), every k
+        // from 1 to the length, guesses on both sides, near and far.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) % 50) as f64 * 0.125
+        };
+        for n in [1, 2, 5, 37, 64, 100] {
+            let values: Vec<f64> = (0..n).map(|_| next()).collect();
+            for k in 1..=n {
+                let mut selected = values.clone();
+                let expected = *selected.select_nth_unstable_by(k - 1, f64::total_cmp).1;
+                for guess in [0.0, 0.5, expected, expected + 0.1, 3.0, 10.0] {
+                    let found = kth_smallest_near(&mut values.clone(), k, guess);
+                    assert_eq!(found.to_bits(), expected.to_bits(), "n {n}, k {k}, guess {guess}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn lists_stored_one_after_another_read_back_as_pushed() {
@@ -459,9 +670,9 @@ mod tests {
             .map(|list| list.iter().filter(|c| c.1 < 1.0).map(|c| c.0).collect())
             .collect();
         let (mut first, mut second) = (NeighbourLists::default(), NeighbourLists::default());
-        first.push_kept(candidates[0], |c| c.0, |c| c.1 < 1.0);
+        first.push_kept(candidates[0].iter().copied(), |c| c.0, |c| c.1 < 1.0);
         for list in &candidates[1..] {
-            second.push_kept(list, |c| c.0, |c| c.1 < 1.0);
+            second.push_kept(list.iter().copied(), |c| c.0, |c| c.1 < 1.0);
         }
         let mut all = NeighbourLists::default();
         all.append(&first);

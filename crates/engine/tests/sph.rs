@@ -4,7 +4,7 @@ mod common;
 
 use common::SplitMix;
 use engine::eos::Eos;
-use engine::neighbours::{within_either_reach, Gathered};
+use engine::neighbours::{within_either_reach, Candidates, Gathered};
 use engine::particles::PointMasses;
 use engine::sph::{hydro, Gas, SphParams};
 use engine::tree::{Fitted, Tree, DEFAULT_BUCKET_SIZE};
@@ -69,7 +69,8 @@ fn searches_find_everyone_within_either_reach() {
     let h: Vec<f64> = tree.order.iter().map(|&i| h[i as usize]).collect();
     let reach_max = tree.max_per_node(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
     let (frame, scale) = (Fitted(&tree), 1.1);
-    let (mut gathered, mut found, mut picked) = (Gathered::default(), Vec::new(), Vec::new());
+    let (mut gathered, mut found, mut picked) =
+        (Gathered::default(), Vec::new(), Candidates::default());
     // Each leaf's particles in two groups, every other one each: a group's
     // box is smaller than its leaf's, and every particle is searched for.
     let halves = tree.leaves.iter().flat_map(|&leaf| {
@@ -96,7 +97,11 @@ fn searches_find_everyone_within_either_reach() {
             assert_eq!(by_particle, expected, "slot {s}");
             assert!(expected.iter().all(|b| pool.binary_search(b).is_ok()), "slot {s}");
             gathered.within_either_reach(x, own(s), &mut picked);
-            assert_eq!(picked, found, "slot {s}: the group's pick, distances and all");
+            let (slots, distances) = picked.open();
+            let pick: Vec<(u32, f64)> =
+                slots.iter().copied().zip(distances.iter().copied()).collect();
+            assert_eq!(pick, found, "slot {s}: the group's pick, distances and all");
+            picked.close();
         }
     }
 }

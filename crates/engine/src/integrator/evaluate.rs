@@ -19,8 +19,8 @@ use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
 use crate::neighbours::{
-    bounding_box, kth_neighbour_distance_near, mutual_ball, Gathered, NeighbourLists, Runs,
-    BOX_MARGIN,
+    bounding_box, kth_neighbour_distance_near, kth_smallest_near, mutual_ball, Candidates,
+    Gathered, NeighbourLists, BOX_MARGIN,
 };
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
@@ -40,16 +40,15 @@ const SEARCH_RADIUS_PER_H: f64 = 2.1;
 /// candidates left empty).
 struct GroupFound {
     h: Vec<f64>,
-    candidates: Runs<(u32, f64)>,
+    candidates: Candidates,
     outgrown: Vec<u32>,
 }
 
 /// The particles near one search group (`Gathered`), where the frame puts
-/// them, and the pick of those within reach of one particle of the group.
+/// them, and the squared distances within one particle's search radius.
 #[derive(Default)]
 struct GroupSearch {
     gathered: Gathered,
-    near: Vec<(u32, f64)>,
     distances: Vec<f64>,
 }
 
@@ -66,23 +65,26 @@ impl GroupSearch {
         k: usize,
         found: &mut GroupFound,
     ) {
-        self.gathered.within_either_reach(frame.position(s), radius, &mut self.near);
+        self.gathered.within_either_reach(frame.position(s), radius, &mut found.candidates);
         // The squared distances within `radius`, the particle itself left
         // out, compacted without a branch.
-        self.distances.resize(self.near.len(), 0.0);
+        let (slots, distances) = found.candidates.open();
+        self.distances.resize(slots.len(), 0.0);
         let mut inside = 0;
-        for &(b, d2) in &self.near {
+        for (&b, &d2) in slots.iter().zip(distances) {
             self.distances[inside] = d2;
             inside += (b as usize != s && d2 < radius * radius) as usize;
         }
-        self.distances.truncate(inside);
         let h = if radius > 0.0 && inside >= k {
-            let (_, kth, _) = self.distances.select_nth_unstable_by(k - 1, f64::total_cmp);
-            found.candidates.push(&self.near);
+            // The previous 2h, near the new one: where the k-th is sought from.
+            let previous_reach = radius / (0.5 * SEARCH_RADIUS_PER_H);
+            let within = &mut self.distances[..inside];
+            let kth = kth_smallest_near(within, k, previous_reach * previous_reach);
+            found.candidates.close();
             0.5 * kth.sqrt()
         } else {
             found.outgrown.push(s as u32);
-            found.candidates.push(&[]);
+            found.candidates.close_empty();
             0.5 * kth_neighbour_distance_near(frame, s, k, radius, &mut self.distances)
         };
         found.h.push(h);
@@ -381,7 +383,7 @@ impl System {
                 search.gathered.gather(frame, group, group_reach, scale, previous, reach_max);
                 let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
-                    candidates: Runs::with_capacity(group.len(), group.len() * CANDIDATES_PER_PARTICLE),
+                    candidates: Candidates::with_capacity(group.len(), group.len() * CANDIDATES_PER_PARTICLE),
                     outgrown: Vec::new(),
                 };
                 for &s in group {
@@ -409,18 +411,20 @@ impl System {
             .zip(&groups)
             .map_init(Vec::new, |near, (found, &group)| {
                 let mut lists =
-                    NeighbourLists::with_capacity(group.len(), found.candidates.members().len());
+                    NeighbourLists::with_capacity(group.len(), found.candidates.members_len());
                 let from_candidates = !reached_by_outgrown(frame, group, &outgrown, h);
                 for (i, &s) in group.iter().enumerate() {
                     let s = s as usize;
                     if from_candidates {
-                        lists.push_kept(found.candidates.get(i), |(b, _)| b, |(b, d2)| {
+                        let (slots, distances) = found.candidates.get(i);
+                        let candidates = slots.iter().copied().zip(distances.iter().copied());
+                        lists.push_kept(candidates, |(b, _)| b, |(b, d2)| {
                             let reach = 2.0 * h[s].max(h[b as usize]);
                             d2 < reach * reach
                         });
                     } else {
                         mutual_ball(frame, s, h, reach_max, near);
-                        lists.push_kept(near, |(b, _)| b, |_| true);
+                        lists.push_kept(near.iter().copied(), |(b, _)| b, |_| true);
                     }
                 }
                 lists
