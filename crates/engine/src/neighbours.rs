@@ -10,7 +10,7 @@ pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
-/// Lists of a sequence of particles (neighbour lists, candidates), stored
+/// Lists of a sequence of particles (the neighbour lists of a group), stored
 /// one after another: no allocation per list.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Runs<T> {
@@ -49,20 +49,9 @@ impl<T: Copy + Default> Runs<T> {
         &self.members[start..self.ends[i]]
     }
 
-    /// The lists in order.
-    pub fn iter(&self) -> impl Iterator<Item = &[T]> {
-        (0..self.len()).map(|i| self.get(i))
-    }
-
     /// Every member of every list, in order.
     pub fn members(&self) -> &[T] {
         &self.members
-    }
-
-    /// Appends a list.
-    pub fn push(&mut self, list: &[T]) {
-        self.members.extend_from_slice(list);
-        self.ends.push(self.members.len());
     }
 
     /// Appends a list: those of `candidates` that `keep` accepts. Branch-free
@@ -84,18 +73,47 @@ impl<T: Copy + Default> Runs<T> {
         self.members.truncate(start + kept);
         self.ends.push(self.members.len());
     }
+}
 
-    /// Removes every list, keeping the memory.
-    pub fn clear(&mut self) {
-        self.ends.clear();
-        self.members.clear();
+/// The neighbour lists of a sequence of particles as its parts (the search
+/// groups) wrote them, each part's lists one after another, without copying
+/// them into one buffer: list i is list `local` of part `part` in `index`.
+#[derive(Default)]
+pub struct PartedLists {
+    parts: Vec<NeighbourLists>,
+    index: Vec<(u32, u32)>,
+}
+
+impl PartedLists {
+    /// The lists of `parts`, in order.
+    pub fn new(parts: Vec<NeighbourLists>) -> Self {
+        let index = parts
+            .iter()
+            .enumerate()
+            .flat_map(|(p, part)| (0..part.len() as u32).map(move |j| (p as u32, j)))
+            .collect();
+        PartedLists { parts, index }
     }
 
-    /// Appends the lists of `other`, in order.
-    pub fn append(&mut self, other: &Runs<T>) {
-        let offset = self.members.len();
-        self.members.extend_from_slice(&other.members);
-        self.ends.extend(other.ends.iter().map(|&end| end + offset));
+    /// Number of lists.
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// True when there is no list.
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// List `i`.
+    pub fn get(&self, i: usize) -> &[u32] {
+        let (part, local) = self.index[i];
+        self.parts[part as usize].get(local as usize)
+    }
+
+    /// The parts, in order.
+    pub fn parts(&self) -> &[NeighbourLists] {
+        &self.parts
     }
 }
 
@@ -636,7 +654,7 @@ fn near_box<F: Frame>(
 
 #[cfg(test)]
 mod tests {
-    use super::{kth_smallest_near, NeighbourLists};
+    use super::{kth_smallest_near, NeighbourLists, PartedLists};
 
     #[test]
     fn kth_smallest_near_is_the_selections_value() {
@@ -662,7 +680,8 @@ mod tests {
 
     #[test]
     fn lists_stored_one_after_another_read_back_as_pushed() {
-        // Candidates (slot, squared distance), kept below 1.0; one list empty.
+        // Candidates (slot, squared distance), kept below 1.0; one list
+        // empty; the first list in one part, the others in a second.
         let candidates: [&[(u32, f64)]; 3] =
             [&[(3, 0.5), (4, 1.5), (9, 0.25)], &[(1, 2.0)], &[(2, 0.0), (5, 0.999), (6, 1.0)]];
         let expected: Vec<Vec<u32>> = candidates
@@ -674,13 +693,10 @@ mod tests {
         for list in &candidates[1..] {
             second.push_kept(list.iter().copied(), |c| c.0, |c| c.1 < 1.0);
         }
-        let mut all = NeighbourLists::default();
-        all.append(&first);
-        all.append(&second);
+        assert_eq!(second.len(), 2);
+        assert_eq!(second.members(), expected[1..].concat().as_slice());
+        let all = PartedLists::new(vec![first, second]);
         assert_eq!(all.len(), 3);
-        assert_eq!(all.iter().map(<[u32]>::to_vec).collect::<Vec<_>>(), expected);
-        assert_eq!(all.members(), expected.concat().as_slice());
-        all.clear();
-        assert!(all.is_empty() && all.members().is_empty());
+        assert_eq!((0..3).map(|i| all.get(i).to_vec()).collect::<Vec<_>>(), expected);
     }
 }

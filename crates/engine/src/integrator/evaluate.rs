@@ -20,7 +20,7 @@ use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
 use crate::neighbours::{
     bounding_box, kth_neighbour_distance_near, kth_smallest_near, mutual_ball, Candidates,
-    Gathered, NeighbourLists, BOX_MARGIN,
+    Gathered, NeighbourLists, PartedLists, BOX_MARGIN,
 };
 use crate::pair_sum::{PairSums, SourceSlice};
 use crate::sph::balsara_factor;
@@ -275,7 +275,7 @@ impl System {
         t: f64,
         gas: &[u32],
         fitted: bool,
-        neighbours: &NeighbourLists,
+        neighbours: &PartedLists,
     ) {
         let mut p = std::mem::take(&mut self.prediction);
         p.begin(self.gas.len());
@@ -288,8 +288,7 @@ impl System {
             PredictionRows { position: p.position.as_mut_ptr(), velocity: p.velocity.as_mut_ptr() };
         let (claims, rows) = (&p, &rows);
         with_frame!(self, t, fitted, frame => {
-            gas.par_iter().chain(neighbours.members().par_iter()).with_min_len(4096).for_each(|&b| {
-                let b = b as usize;
+            let predict = |b: usize| {
                 if claims.claim(b) {
                     let since_middle = t - g.kick_time[b] - half_step[g.rung[b] as usize];
                     let (v, a) = (g.velocity[b], g.acceleration[b]);
@@ -299,6 +298,12 @@ impl System {
                         rows.position.add(b).write(frame.position(b));
                         rows.velocity.add(b).write(std::array::from_fn(|c| v[c] + a[c] * since_middle));
                     }
+                }
+            };
+            gas.par_iter().with_min_len(4096).for_each(|&b| predict(b as usize));
+            neighbours.parts().par_iter().for_each(|part| {
+                for &b in part.members() {
+                    predict(b as usize);
                 }
             });
         });
@@ -366,7 +371,7 @@ impl System {
     /// by a widening search, and then the lists of the groups it may reach
     /// are gathered anew with the new h (two walks per particle, as without
     /// this shortcut). Either way the lists and h are the same bits.
-    fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> NeighbourLists {
+    fn neighbour_phase(&mut self, t: f64, gas: &[u32], fitted: bool) -> PartedLists {
         let start = Instant::now();
         let k = self.physics.sph.n_neighbours;
         let previous = &self.gas_fields.h;
@@ -430,11 +435,7 @@ impl System {
                 lists
             })
             .collect());
-        let mut lists = std::mem::take(&mut self.neighbours);
-        lists.clear();
-        for group in &by_group {
-            lists.append(group);
-        }
+        let lists = PartedLists::new(by_group);
         self.profile.neighbours_s += start.elapsed().as_secs_f64();
         lists
     }
@@ -446,7 +447,7 @@ impl System {
         t: f64,
         gas: &[u32],
         body_positions: &[[f64; 3]],
-        neighbours: &NeighbourLists,
+        neighbours: &PartedLists,
     ) {
         let start = Instant::now();
         let centre = if self.has_star { body_positions[0] } else { [0.0; 3] };
@@ -536,7 +537,7 @@ impl System {
         gas: &[u32],
         fitted: bool,
         body_positions: &[[f64; 3]],
-        neighbours: &NeighbourLists,
+        neighbours: &PartedLists,
     ) {
         let start = Instant::now();
         let mut tree_field = std::mem::take(&mut self.gravity_out);

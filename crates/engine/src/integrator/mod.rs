@@ -39,7 +39,7 @@ use crate::ensure_argument;
 use crate::eos::{Cooling, Eos};
 use crate::error::{EngineError, Result};
 use crate::gravity::check_theta;
-use crate::neighbours::NeighbourLists;
+use crate::neighbours::PartedLists;
 use crate::particles::PointMasses;
 use crate::sph::SphParams;
 use crate::timestep::{
@@ -205,7 +205,7 @@ pub struct System {
     by_rung: Vec<Vec<u32>>,
     gravity_out: Vec<([f64; 3], f64)>,
     /// Neighbour lists of the gas evaluated last, in the order it was given.
-    neighbours: NeighbourLists,
+    neighbours: PartedLists,
     prediction: evaluate::Prediction,
 }
 
@@ -344,7 +344,7 @@ impl System {
             reach_max: Vec::new(),
             by_rung,
             gravity_out: Vec::new(),
-            neighbours: NeighbourLists::default(),
+            neighbours: PartedLists::default(),
             prediction: evaluate::Prediction::default(),
         })
     }
