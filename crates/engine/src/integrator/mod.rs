@@ -363,10 +363,7 @@ impl System {
     fn rebuild(&mut self, t: f64) {
         let start = Instant::now();
         let gas = &mut self.gas;
-        for i in 0..gas.len() {
-            gas.position[i] = gas.position_at(i, t);
-            gas.reference_time[i] = t;
-        }
+        gas.move_to_reference(t);
         let particles =
             PointMasses { position: &gas.position, mass: &gas.mass, softening: &gas.softening };
         let tree = Tree::build(particles, DEFAULT_BUCKET_SIZE);
@@ -376,7 +373,8 @@ impl System {
         self.reach_max = tree.max_per_node(&reach);
         self.drift = Drift::fit(&tree, &gas.velocity, t);
         self.marks = ActiveMarks::new(&tree);
-        self.gravity_out = vec![([0.0; 3], 0.0); tree.len()];
+        // Same length: kept (each sub-step writes the entries it reads).
+        self.gravity_out.resize(tree.len(), ([0.0; 3], 0.0));
         self.tree = tree;
         self.profile.rebuilds += 1;
         self.profile.tree_s += start.elapsed().as_secs_f64();

@@ -120,6 +120,18 @@ impl Motion {
         [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
     }
 
+    /// Moves every particle to its position at `time`, its new reference time.
+    pub fn move_to_reference(&mut self, time: f64) {
+        let velocity = &self.velocity;
+        (&mut self.position, &mut self.reference_time).into_par_iter().zip(velocity).for_each(
+            |((x, reference), v)| {
+                let dt = time - *reference;
+                *x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt];
+                *reference = time;
+            },
+        );
+    }
+
     /// Reorders every array: entry k becomes the old entry `order[k]`.
     pub fn permute(&mut self, order: &[u32]) {
         fn take<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {

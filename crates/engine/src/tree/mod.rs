@@ -15,6 +15,8 @@ mod properties;
 pub use active::ActiveMarks;
 pub use frame::{box_box_distance2, point_box_distance2, Bounds, Drift, Drifted, Fitted, Frame};
 
+use rayon::prelude::*;
+
 use crate::multipole::{Moments, N_MOMENTS};
 use crate::particles::PointMasses;
 
@@ -172,9 +174,10 @@ impl Tree {
     /// between rebuilds while particles have moved little.
     pub fn refit(&mut self, particles: PointMasses<'_>) {
         assert_eq!(particles.len(), self.order.len(), "refit with a different particle count");
-        self.position = self.order.iter().map(|&i| particles.position[i as usize]).collect();
-        self.mass = self.order.iter().map(|&i| particles.mass[i as usize]).collect();
-        self.softening = self.order.iter().map(|&i| particles.softening[i as usize]).collect();
+        let in_order = |values: &[f64]| self.order.par_iter().map(|&i| values[i as usize]).collect();
+        self.position = self.order.par_iter().map(|&i| particles.position[i as usize]).collect();
+        self.mass = in_order(particles.mass);
+        self.softening = in_order(particles.softening);
         properties::compute(self);
     }
 }
