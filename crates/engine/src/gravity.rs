@@ -98,7 +98,7 @@ const MIN_CELLS_IN_LANES: usize = 2;
 static NO_MOMENTS: [f32; N_MOMENTS] = [0.0; N_MOMENTS];
 
 /// Nodes at least this large are split between threads.
-const PARALLEL_MIN_PARTICLES: usize = 4096;
+const PARALLEL_MIN_PARTICLES: usize = 1024;
 
 /// The tree, seen through a frame, walking against itself at one opening
 /// angle, for every target or for the marked ones only.

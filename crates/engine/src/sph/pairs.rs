@@ -2,6 +2,8 @@
 //! evaluations and block sub-steps: each is a gather over a sorted list, so
 //! the result does not depend on which thread computes it.
 
+use std::cell::RefCell;
+
 use super::SphParams;
 use crate::kernel::SphKernel;
 
@@ -29,6 +31,15 @@ pub struct PairState<'a> {
 /// vector code), then added to the sums one by one in list order, so the
 /// sums are the bits of a loop over the pairs.
 const CHUNK: usize = 16;
+
+thread_local! {
+    /// Each thread's chunks, kept from one particle to the next (zeroing
+    /// them per particle took 1.4 % of a base step): only the lanes of a
+    /// turn's pairs are read, so what an earlier turn left in the others
+    /// does not matter. Boxed: a loaded library's thread-local block is small.
+    static DENSITY_CHUNK: RefCell<Box<DensityChunk>> = RefCell::new(Box::new(DensityChunk::new()));
+    static FORCE_CHUNK: RefCell<Box<ForceChunk>> = RefCell::new(Box::new(ForceChunk::new()));
+}
 
 /// Runs `$body` compiled for AVX when the processor has it, as is otherwise:
 /// the same operations on each lane, so the same bits.
@@ -138,23 +149,24 @@ impl DensityChunk {
 pub fn density_at<V: GasView>(view: &V, a: usize, neighbours: &[u32]) -> [f64; 3] {
     let (xa, va, kernel_a) = (view.position(a), view.velocity(a), SphKernel::new(view.h(a)));
     let (mut rho, mut div, mut curl) = (0.0, 0.0, [0.0f64; 3]);
-    let mut chunk = DensityChunk::new();
-    for group in neighbours.chunks(CHUNK) {
-        for (k, &b) in group.iter().enumerate() {
-            chunk.pairs.set(k, view, (xa, va), b as usize);
-        }
-        chunk.terms(kernel_a);
-        for k in 0..group.len() {
-            rho += chunk.rho[k];
-            if chunk.r[k] == 0.0 {
-                continue;
+    DENSITY_CHUNK.with_borrow_mut(|chunk| {
+        for group in neighbours.chunks(CHUNK) {
+            for (k, &b) in group.iter().enumerate() {
+                chunk.pairs.set(k, view, (xa, va), b as usize);
             }
-            div -= chunk.div[k];
-            for (c, sum) in curl.iter_mut().enumerate() {
-                *sum -= chunk.curl[c][k];
+            chunk.terms(kernel_a);
+            for k in 0..group.len() {
+                rho += chunk.rho[k];
+                if chunk.r[k] == 0.0 {
+                    continue;
+                }
+                div -= chunk.div[k];
+                for (c, sum) in curl.iter_mut().enumerate() {
+                    *sum -= chunk.curl[c][k];
+                }
             }
         }
-    }
+    });
     let curl_norm = (curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2]).sqrt();
     [rho, div / rho, curl_norm / rho]
 }
@@ -269,37 +281,38 @@ pub fn force_on<V: GasView>(
     };
     let mut acc = [0.0f64; 3];
     let (mut du, mut mu_max) = (0.0, 0.0f64);
-    let mut chunk = ForceChunk::new();
-    let mut add_terms = |chunk: &mut ForceChunk, n: usize| {
-        chunk.terms(target, params);
-        for k in 0..n {
-            mu_max = mu_max.max(chunk.minus_mu[k]);
-            for (i, sum) in acc.iter_mut().enumerate() {
-                *sum -= chunk.acc[i][k];
+    FORCE_CHUNK.with_borrow_mut(|chunk| {
+        let mut add_terms = |chunk: &mut ForceChunk, n: usize| {
+            chunk.terms(target, params);
+            for k in 0..n {
+                mu_max = mu_max.max(chunk.minus_mu[k]);
+                for (i, sum) in acc.iter_mut().enumerate() {
+                    *sum -= chunk.acc[i][k];
+                }
+                if adiabatic {
+                    du += chunk.du[k];
+                }
             }
-            if adiabatic {
-                du += chunk.du[k];
+        };
+        let mut n = 0;
+        for &b in neighbours {
+            let b = b as usize;
+            if b == a {
+                continue;
+            }
+            chunk.pairs.set(n, view, (xa, va), b);
+            chunk.pressure[n] = p[b];
+            chunk.rho[n] = rho[b];
+            chunk.sound_speed[n] = c[b];
+            chunk.balsara[n] = balsara[b];
+            n += 1;
+            if n == CHUNK {
+                add_terms(chunk, n);
+                n = 0;
             }
         }
-    };
-    let mut n = 0;
-    for &b in neighbours {
-        let b = b as usize;
-        if b == a {
-            continue;
-        }
-        chunk.pairs.set(n, view, (xa, va), b);
-        chunk.pressure[n] = p[b];
-        chunk.rho[n] = rho[b];
-        chunk.sound_speed[n] = c[b];
-        chunk.balsara[n] = balsara[b];
-        n += 1;
-        if n == CHUNK {
-            add_terms(&mut chunk, n);
-            n = 0;
-        }
-    }
-    add_terms(&mut chunk, n);
+        add_terms(chunk, n);
+    });
     if params.two_d {
         acc[2] = 0.0;
     }

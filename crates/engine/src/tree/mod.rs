@@ -174,7 +174,8 @@ impl Tree {
     /// between rebuilds while particles have moved little.
     pub fn refit(&mut self, particles: PointMasses<'_>) {
         assert_eq!(particles.len(), self.order.len(), "refit with a different particle count");
-        let in_order = |values: &[f64]| self.order.par_iter().map(|&i| values[i as usize]).collect();
+        let in_order =
+            |values: &[f64]| self.order.par_iter().map(|&i| values[i as usize]).collect();
         self.position = self.order.par_iter().map(|&i| particles.position[i as usize]).collect();
         self.mass = in_order(particles.mass);
         self.softening = in_order(particles.softening);
