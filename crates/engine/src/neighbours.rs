@@ -516,7 +516,10 @@ impl Gathered {
     pub fn within_either_reach(&self, x: [f64; 3], radius: f64, out: &mut Candidates) {
         let radius2 = radius * radius;
         #[cfg(target_arch = "x86_64")]
-        let scanned = if std::arch::is_x86_feature_detected!("avx2") {
+        let scanned = if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the processor has just been found to support AVX-512F.
+            unsafe { self.within_either_reach_avx512(x, radius2, out) }
+        } else if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has just been found to support AVX2.
             unsafe { self.within_either_reach_avx2(x, radius2, out) }
         } else {
@@ -524,12 +527,73 @@ impl Gathered {
         };
         #[cfg(not(target_arch = "x86_64"))]
         let scanned = 0;
-        for j in scanned..self.slots.len() {
+        self.scan_from(scanned, x, radius2, out);
+    }
+
+    /// The scan of the entries from `first` on, one at a time.
+    fn scan_from(&self, first: usize, x: [f64; 3], radius2: f64, out: &mut Candidates) {
+        for j in first..self.slots.len() {
             let d2 = distance2(x, [self.x[j], self.y[j], self.z[j]]);
             if d2 < radius2.max(self.reach2[j]) {
                 out.push(self.slots[j], d2);
             }
         }
+    }
+
+    /// The scan of `within_either_reach_avx2` eight at a time, the lanes in
+    /// reach packed by the processor's compress instruction (the same
+    /// operations on each lane, so the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn within_either_reach_avx512(
+        &self,
+        x: [f64; 3],
+        radius2: f64,
+        out: &mut Candidates,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let whole = self.slots.len() / 8 * 8;
+        let start = out.slots.len();
+        out.slots.reserve(whole);
+        out.distance2.reserve(whole);
+        // SAFETY: both columns have room for `start + whole` members.
+        let (slot_room, distance2_room) =
+            unsafe { (out.slots.as_mut_ptr().add(start), out.distance2.as_mut_ptr().add(start)) };
+        let (x0, x1, x2) = (_mm512_set1_pd(x[0]), _mm512_set1_pd(x[1]), _mm512_set1_pd(x[2]));
+        let radius2 = _mm512_set1_pd(radius2);
+        let mut kept = 0;
+        for j in (0..whole).step_by(8) {
+            // SAFETY: j + 8 <= whole <= the length of every column.
+            let column = |c: &[f64]| unsafe { _mm512_loadu_pd(c.as_ptr().add(j)) };
+            let dx = _mm512_sub_pd(x0, column(&self.x));
+            let dy = _mm512_sub_pd(x1, column(&self.y));
+            let dz = _mm512_sub_pd(x2, column(&self.z));
+            let squared = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let limit = _mm512_max_pd(radius2, column(&self.reach2));
+            let inside = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(squared, limit);
+            // SAFETY: j + 8 <= whole, the slots' length; kept <= j, so the
+            // eight lanes written lie within the room reserved.
+            unsafe {
+                let slots =
+                    _mm512_castsi256_si512(_mm256_loadu_si256(self.slots.as_ptr().add(j).cast()));
+                let slots = _mm512_maskz_compress_epi32(inside as __mmask16, slots);
+                _mm512_storeu_pd(
+                    distance2_room.add(kept),
+                    _mm512_maskz_compress_pd(inside, squared),
+                );
+                _mm256_storeu_si256(slot_room.add(kept).cast(), _mm512_castsi512_si256(slots));
+            }
+            kept += inside.count_ones() as usize;
+        }
+        // SAFETY: the first `kept` entries past `start` have just been written.
+        unsafe {
+            out.slots.set_len(start + kept);
+            out.distance2.set_len(start + kept);
+        }
+        whole
     }
 
     /// The scan four at a time, without a branch (whether a candidate is in
@@ -654,7 +718,7 @@ fn near_box<F: Frame>(
 
 #[cfg(test)]
 mod tests {
-    use super::{kth_smallest_near, NeighbourLists, PartedLists};
+    use super::{kth_smallest_near, Candidates, Gathered, NeighbourLists, PartedLists};
 
     #[test]
     fn kth_smallest_near_is_the_selections_value() {
@@ -674,6 +738,49 @@ mod tests {
                     let found = kth_smallest_near(&mut values.clone(), k, guess);
                     assert_eq!(found.to_bits(), expected.to_bits(), "n {n}, k {k}, guess {guess}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn every_scan_path_gives_the_same_candidates() {
+        // 61 gathered particles (not a multiple of any lane count), about
+        // half of them within reach of the point scanned for.
+        let spread = |i: usize, step: f64| (i as f64 * step).fract() - 0.5;
+        let n = 61;
+        let gathered = Gathered {
+            slots: (0..n as u32).map(|i| 3 * i + 1).collect(),
+            x: (0..n).map(|i| spread(i, 0.618_034)).collect(),
+            y: (0..n).map(|i| spread(i, 0.754_878)).collect(),
+            z: (0..n).map(|i| 0.1 * spread(i, 0.569_840)).collect(),
+            reach2: (0..n).map(|i| 0.02 * (1.0 + spread(i, 0.31))).collect(),
+        };
+        let (x, radius2) = ([0.05, -0.02, 0.01], 0.09);
+        let mut scalar = Candidates::default();
+        gathered.scan_from(0, x, radius2, &mut scalar);
+        let kept = scalar.open().0.len();
+        assert!(kept > 10 && kept < n - 10, "{kept} of {n} in reach");
+        #[cfg(target_arch = "x86_64")]
+        {
+            type Path = unsafe fn(&Gathered, [f64; 3], f64, &mut Candidates) -> usize;
+            let paths: [(&str, bool, Path); 2] = [
+                (
+                    "avx2",
+                    std::arch::is_x86_feature_detected!("avx2"),
+                    Gathered::within_either_reach_avx2,
+                ),
+                (
+                    "avx512f",
+                    std::arch::is_x86_feature_detected!("avx512f"),
+                    Gathered::within_either_reach_avx512,
+                ),
+            ];
+            for (name, _, path) in paths.into_iter().filter(|p| p.1) {
+                let mut vector = Candidates::default();
+                // SAFETY: the processor has just been found to support the path.
+                let scanned = unsafe { path(&gathered, x, radius2, &mut vector) };
+                gathered.scan_from(scanned, x, radius2, &mut vector);
+                assert_eq!(vector.open(), scalar.open(), "{name}");
             }
         }
     }
