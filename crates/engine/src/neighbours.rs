@@ -448,6 +448,49 @@ fn for_leaves_within_reach(
     }
 }
 
+/// The shell of the vector scans of `Gathered::within_either_reach`, `$lanes`
+/// candidates a turn with the intrinsics given (the same operations on
+/// each lane as the scalar scan, so the same bits): each turn's squared
+/// distances and squared reaches go to `$pack`, which writes the lanes in
+/// reach, in order, at the two places given (room for `$lanes` each) and
+/// returns how many they are. Returns how many entries the turns covered.
+macro_rules! packed_scan {
+    ($self:ident, $x:ident, $radius2:ident, $out:ident, $lanes:expr, $set1:ident, $loadu:ident,
+     $sub:ident, $mul:ident, $add:ident, $max:ident,
+     |$j:ident, $squared:ident, $limit:ident, $slots_at:ident, $distances_at:ident| $pack:block) => {{
+        let whole = $self.slots.len() / $lanes * $lanes;
+        let start = $out.slots.len();
+        $out.slots.reserve(whole);
+        $out.distance2.reserve(whole);
+        // SAFETY: both columns have room for `start + whole` members.
+        let (slot_room, distance2_room) =
+            unsafe { ($out.slots.as_mut_ptr().add(start), $out.distance2.as_mut_ptr().add(start)) };
+        let (x0, x1, x2) = ($set1($x[0]), $set1($x[1]), $set1($x[2]));
+        let radius2 = $set1($radius2);
+        let mut kept = 0;
+        for $j in (0..whole).step_by($lanes) {
+            // SAFETY: j + lanes <= whole <= the length of every column.
+            let column = |c: &[f64]| unsafe { $loadu(c.as_ptr().add($j)) };
+            let dx = $sub(x0, column(&$self.x));
+            let dy = $sub(x1, column(&$self.y));
+            let dz = $sub(x2, column(&$self.z));
+            let $squared = $add($add($mul(dx, dx), $mul(dy, dy)), $mul(dz, dz));
+            let $limit = $max(radius2, column(&$self.reach2));
+            // SAFETY: kept <= j, so `lanes` entries from `kept` lie within
+            // the room reserved.
+            let ($slots_at, $distances_at) =
+                unsafe { (slot_room.add(kept), distance2_room.add(kept)) };
+            kept += $pack;
+        }
+        // SAFETY: the first `kept` entries past `start` have just been written.
+        unsafe {
+            $out.slots.set_len(start + kept);
+            $out.distance2.set_len(start + kept);
+        }
+        whole
+    }};
+}
+
 /// Relative margin on the squared reach of the test against a group's box.
 pub(crate) const BOX_MARGIN: f64 = 1e-12;
 
@@ -541,8 +584,7 @@ impl Gathered {
     }
 
     /// The scan of `within_either_reach_avx2` eight at a time, the lanes in
-    /// reach packed by the processor's compress instruction (the same
-    /// operations on each lane, so the same bits).
+    /// reach packed by the processor's compress instruction.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     unsafe fn within_either_reach_avx512(
@@ -552,48 +594,24 @@ impl Gathered {
         out: &mut Candidates,
     ) -> usize {
         use std::arch::x86_64::*;
-        let whole = self.slots.len() / 8 * 8;
-        let start = out.slots.len();
-        out.slots.reserve(whole);
-        out.distance2.reserve(whole);
-        // SAFETY: both columns have room for `start + whole` members.
-        let (slot_room, distance2_room) =
-            unsafe { (out.slots.as_mut_ptr().add(start), out.distance2.as_mut_ptr().add(start)) };
-        let (x0, x1, x2) = (_mm512_set1_pd(x[0]), _mm512_set1_pd(x[1]), _mm512_set1_pd(x[2]));
-        let radius2 = _mm512_set1_pd(radius2);
-        let mut kept = 0;
-        for j in (0..whole).step_by(8) {
-            // SAFETY: j + 8 <= whole <= the length of every column.
-            let column = |c: &[f64]| unsafe { _mm512_loadu_pd(c.as_ptr().add(j)) };
-            let dx = _mm512_sub_pd(x0, column(&self.x));
-            let dy = _mm512_sub_pd(x1, column(&self.y));
-            let dz = _mm512_sub_pd(x2, column(&self.z));
-            let squared = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
-            );
-            let limit = _mm512_max_pd(radius2, column(&self.reach2));
-            let inside = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(squared, limit);
-            // SAFETY: j + 8 <= whole, the slots' length; kept <= j, so the
-            // eight lanes written lie within the room reserved.
-            unsafe {
-                let slots =
-                    _mm512_castsi256_si512(_mm256_loadu_si256(self.slots.as_ptr().add(j).cast()));
-                let slots = _mm512_maskz_compress_epi32(inside as __mmask16, slots);
-                _mm512_storeu_pd(
-                    distance2_room.add(kept),
-                    _mm512_maskz_compress_pd(inside, squared),
-                );
-                _mm256_storeu_si256(slot_room.add(kept).cast(), _mm512_castsi512_si256(slots));
+        packed_scan! { self, x, radius2, out, 8,
+            _mm512_set1_pd, _mm512_loadu_pd, _mm512_sub_pd,
+            _mm512_mul_pd, _mm512_add_pd, _mm512_max_pd,
+            |j, squared, limit, slots_at, distances_at| {
+                let inside = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(squared, limit);
+                // SAFETY: j + 8 <= the slots' length; `slots_at` and
+                // `distances_at` have room for eight (`packed_scan`).
+                unsafe {
+                    let slots = _mm512_castsi256_si512(_mm256_loadu_si256(
+                        self.slots.as_ptr().add(j).cast(),
+                    ));
+                    let slots = _mm512_maskz_compress_epi32(inside as __mmask16, slots);
+                    _mm512_storeu_pd(distances_at, _mm512_maskz_compress_pd(inside, squared));
+                    _mm256_storeu_si256(slots_at.cast(), _mm512_castsi512_si256(slots));
+                }
+                inside.count_ones() as usize
             }
-            kept += inside.count_ones() as usize;
         }
-        // SAFETY: the first `kept` entries past `start` have just been written.
-        unsafe {
-            out.slots.set_len(start + kept);
-            out.distance2.set_len(start + kept);
-        }
-        whole
     }
 
     /// The scan four at a time, without a branch (whether a candidate is in
@@ -610,55 +628,33 @@ impl Gathered {
         out: &mut Candidates,
     ) -> usize {
         use std::arch::x86_64::*;
-        let whole = self.slots.len() / 4 * 4;
-        let start = out.slots.len();
-        out.slots.reserve(whole);
-        out.distance2.reserve(whole);
-        // SAFETY: both columns have room for `start + whole` members.
-        let (slot_room, distance2_room) =
-            unsafe { (out.slots.as_mut_ptr().add(start), out.distance2.as_mut_ptr().add(start)) };
-        let (x0, x1, x2) = (_mm256_set1_pd(x[0]), _mm256_set1_pd(x[1]), _mm256_set1_pd(x[2]));
-        let radius2 = _mm256_set1_pd(radius2);
-        let mut kept = 0;
-        for j in (0..whole).step_by(4) {
-            // SAFETY: j + 4 <= whole <= the length of every column.
-            let column = |c: &[f64]| unsafe { _mm256_loadu_pd(c.as_ptr().add(j)) };
-            let dx = _mm256_sub_pd(x0, column(&self.x));
-            let dy = _mm256_sub_pd(x1, column(&self.y));
-            let dz = _mm256_sub_pd(x2, column(&self.z));
-            let squared = _mm256_add_pd(
-                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
-                _mm256_mul_pd(dz, dz),
-            );
-            let limit = _mm256_max_pd(radius2, column(&self.reach2));
-            let inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ)) as usize;
-            let load_order = |table: &[[i32; 8]; 16]| {
-                // SAFETY: the table's rows are 8 i32, one 256-bit load.
-                unsafe { _mm256_loadu_si256(table[inside].as_ptr().cast()) }
-            };
-            let distances = _mm256_castps_pd(_mm256_permutevar8x32_ps(
-                _mm256_castpd_ps(squared),
-                load_order(&PACK_DOUBLES),
-            ));
-            // SAFETY: j + 4 <= whole, the slots' length; kept <= j, so the
-            // four lanes written lie within the room reserved.
-            unsafe {
-                let slots = _mm_loadu_si128(self.slots.as_ptr().add(j).cast());
-                let slots = _mm256_permutevar8x32_epi32(
-                    _mm256_castsi128_si256(slots),
-                    load_order(&PACK_WORDS),
-                );
-                _mm256_storeu_pd(distance2_room.add(kept), distances);
-                _mm_storeu_si128(slot_room.add(kept).cast(), _mm256_castsi256_si128(slots));
+        packed_scan! { self, x, radius2, out, 4,
+            _mm256_set1_pd, _mm256_loadu_pd, _mm256_sub_pd,
+            _mm256_mul_pd, _mm256_add_pd, _mm256_max_pd,
+            |j, squared, limit, slots_at, distances_at| {
+                let inside = _mm256_movemask_pd(_mm256_cmp_pd(squared, limit, _CMP_LT_OQ)) as usize;
+                let load_order = |table: &[[i32; 8]; 16]| {
+                    // SAFETY: the table's rows are 8 i32, one 256-bit load.
+                    unsafe { _mm256_loadu_si256(table[inside].as_ptr().cast()) }
+                };
+                let distances = _mm256_castps_pd(_mm256_permutevar8x32_ps(
+                    _mm256_castpd_ps(squared),
+                    load_order(&PACK_DOUBLES),
+                ));
+                // SAFETY: j + 4 <= the slots' length; `slots_at` and
+                // `distances_at` have room for four (`packed_scan`).
+                unsafe {
+                    let slots = _mm_loadu_si128(self.slots.as_ptr().add(j).cast());
+                    let slots = _mm256_permutevar8x32_epi32(
+                        _mm256_castsi128_si256(slots),
+                        load_order(&PACK_WORDS),
+                    );
+                    _mm256_storeu_pd(distances_at, distances);
+                    _mm_storeu_si128(slots_at.cast(), _mm256_castsi256_si128(slots));
+                }
+                inside.count_ones() as usize
             }
-            kept += inside.count_ones() as usize;
         }
-        // SAFETY: the first `kept` entries past `start` have just been written.
-        unsafe {
-            out.slots.set_len(start + kept);
-            out.distance2.set_len(start + kept);
-        }
-        whole
     }
 }
 
