@@ -10,27 +10,24 @@ pub(crate) fn distance2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
-/// Lists of a sequence of particles (the neighbour lists of a group), stored
-/// one after another: no allocation per list.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Runs<T> {
+/// Where run `i` lies among members stored one after another, given where
+/// each run ends.
+fn run_range(ends: &[usize], i: usize) -> std::ops::Range<usize> {
+    (if i == 0 { 0 } else { ends[i - 1] })..ends[i]
+}
+
+/// The neighbour lists of a sequence of particles (of a search group),
+/// stored one after another: no allocation per list.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourLists {
     ends: Vec<usize>,
-    members: Vec<T>,
+    members: Vec<u32>,
 }
 
-/// The neighbour lists of a sequence of particles.
-pub type NeighbourLists = Runs<u32>;
-
-impl<T> Default for Runs<T> {
-    fn default() -> Self {
-        Runs { ends: Vec::new(), members: Vec::new() }
-    }
-}
-
-impl<T: Copy + Default> Runs<T> {
+impl NeighbourLists {
     /// No list yet, with room for `lists` lists of `members` members in all.
     pub fn with_capacity(lists: usize, members: usize) -> Self {
-        Runs { ends: Vec::with_capacity(lists), members: Vec::with_capacity(members) }
+        NeighbourLists { ends: Vec::with_capacity(lists), members: Vec::with_capacity(members) }
     }
 
     /// Number of lists.
@@ -44,13 +41,12 @@ impl<T: Copy + Default> Runs<T> {
     }
 
     /// List `i`.
-    pub fn get(&self, i: usize) -> &[T] {
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        &self.members[start..self.ends[i]]
+    pub fn get(&self, i: usize) -> &[u32] {
+        &self.members[run_range(&self.ends, i)]
     }
 
     /// Every member of every list, in order.
-    pub fn members(&self) -> &[T] {
+    pub fn members(&self) -> &[u32] {
         &self.members
     }
 
@@ -59,11 +55,11 @@ impl<T: Copy + Default> Runs<T> {
     pub fn push_kept<C: Copy>(
         &mut self,
         candidates: impl ExactSizeIterator<Item = C>,
-        member: impl Fn(C) -> T,
+        member: impl Fn(C) -> u32,
         keep: impl Fn(C) -> bool,
     ) {
         let start = self.members.len();
-        self.members.resize(start + candidates.len(), T::default());
+        self.members.resize(start + candidates.len(), 0);
         let room = &mut self.members[start..];
         let mut kept = 0;
         for c in candidates {
@@ -143,14 +139,13 @@ impl Candidates {
         self.slots.len()
     }
 
-    fn run(&self, start: usize, end: usize) -> (&[u32], &[f64]) {
-        (&self.slots[start..end], &self.distance2[start..end])
+    fn run(&self, range: std::ops::Range<usize>) -> (&[u32], &[f64]) {
+        (&self.slots[range.clone()], &self.distance2[range])
     }
 
     /// Closed run `i`: slots and squared distances.
     pub fn get(&self, i: usize) -> (&[u32], &[f64]) {
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        self.run(start, self.ends[i])
+        self.run(run_range(&self.ends, i))
     }
 
     fn open_start(&self) -> usize {
@@ -159,7 +154,7 @@ impl Candidates {
 
     /// The open run.
     pub fn open(&self) -> (&[u32], &[f64]) {
-        self.run(self.open_start(), self.slots.len())
+        self.run(self.open_start()..self.slots.len())
     }
 
     /// Appends a member to the open run.
