@@ -200,9 +200,11 @@ def test_bad_input_is_refused(tmp_path):
 
 
 def test_linear_theory_rate():
-    assert analysis.tanaka_migration_rate(0.01, units.MJUP_MSUN) == pytest.approx(
-        -217.5 * 0.01 * 9.547919e-4
-    )
+    # SPEC §8.9: for the standard disk, −217.5 (M_D/Msun)(M_p/Msun) AU/yr at any a.
+    sigma = 0.01 / (16 * math.pi) * 5.2**-1.5
+    assert analysis.tanaka_migration_rate(
+        5.2, sigma, 0.05, 1.5, units.MJUP_MSUN, 1.0
+    ) == pytest.approx(-217.5 * 0.01 * 9.547919e-4, rel=5e-4)  # SPEC rounds 217.55
 
 
 def disk_with_blobs(centres, seed=6, n_blob=300):

@@ -62,9 +62,9 @@ def test_bad_run_files_fail_with_one_paragraph_naming_the_field(tmp_path, edit, 
 
 def test_missing_run_file_and_run_directory(tmp_path):
     out = protodisk("init", "nowhere.toml", cwd=tmp_path)
-    assert out.returncode == 1 and "nowhere.toml: no such run file" in out.stderr
+    assert out.returncode == 2 and "nowhere.toml: no such run file" in out.stderr
     out = protodisk("view", "somewhere", cwd=tmp_path)
-    assert out.returncode == 1 and "somewhere" in out.stderr and "Traceback" not in out.stderr
+    assert out.returncode == 2 and "somewhere" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_convert_both_ways(tmp_path):
@@ -83,4 +83,23 @@ def test_convert_both_ways(tmp_path):
     assert out.returncode == 0, out.stderr
     assert Snapshot.load(tmp_path / "from_tipsy.h5").count("gas") == 3000
     out = protodisk("convert", "nothing.tipsy", "x.h5", cwd=tmp_path)
-    assert out.returncode == 1 and "nothing.tipsy: no such file" in out.stderr
+    assert out.returncode == 2 and "nothing.tipsy: no such file" in out.stderr
+
+
+def test_the_output_extension_picks_the_format(tmp_path):
+    from protodisk.io import read_tipsy
+
+    run_file = small_run_file(tmp_path)
+    out = protodisk("init", str(run_file), "-o", "ic.tipsy", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "ic.param",
+        "ic.tipsy",
+        "ic.tipsy.iord",
+        "run.toml",
+    ]
+    written = read_tipsy(tmp_path / "ic.tipsy")
+    expected = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=3000, seed=1)
+    assert written.metadata["param_file"] == str(tmp_path / "ic.param")
+    assert np.allclose(written.gas["pos"], expected.gas["pos"], rtol=1e-6, atol=1e-6)
+    assert np.array_equal(written.gas["id"], expected.gas["id"])

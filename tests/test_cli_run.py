@@ -69,8 +69,13 @@ def test_init_run_resume_analyze_end_to_end(tmp_path):
     summary = json.loads((run_dir / "analysis" / "summary.json").read_text())
     assert summary["snapshots"] == 5
     assert json.loads((run_dir / "run.json").read_text())["t_end_years"] == 0.8
-    again = protodisk("run", "tiny.toml", "--quiet", cwd=tmp_path)
-    assert again.returncode == 1 and "already holds a run" in again.stderr
+    # Run again without its initial file, it is another run: refused, naming the difference.
+    other = protodisk("run", "tiny.toml", "--quiet", cwd=tmp_path)
+    assert other.returncode == 2 and "initial conditions file" in other.stderr
+    # The same command again: the run is finished (0.8 yr reached), nothing is recomputed.
+    again = protodisk("run", "tiny.toml", "--initial", "ic.h5", cwd=tmp_path)
+    assert again.returncode == 0 and "finished at t = 0.8 yr" in again.stdout
+    assert sorted((run_dir / "snapshots").glob("*.h5")) == snapshots
 
 
 def test_default_run_prints_the_rates_at_a_small_size(tmp_path):
@@ -82,7 +87,7 @@ def test_default_run_prints_the_rates_at_a_small_size(tmp_path):
     assert "Migration" in result.stdout and "AU/yr" in result.stdout
     assert "Msun/yr" in result.stdout and "±" in result.stdout
     assert (tmp_path / "default" / "images" / "disk.png").is_file()
-    # The default starts afresh when run again.
+    # Run again (with an earlier end time), the default is finished: exit 0, nothing redone.
     assert (
         protodisk(
             "run",
@@ -129,14 +134,14 @@ def test_ctrl_c_checkpoints_and_exits_130(tmp_path):
 def test_bad_run_files_exit_non_zero_naming_the_field(tmp_path, text, field):
     (tmp_path / "bad.toml").write_text(text)
     result = protodisk("run", "bad.toml", cwd=tmp_path)
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert field in result.stderr and "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
 
 
 def test_a_missing_run_file_is_named(tmp_path):
     result = protodisk("run", "nowhere.toml", cwd=tmp_path)
-    assert result.returncode == 1 and "nowhere.toml" in result.stderr
+    assert result.returncode == 2 and "nowhere.toml" in result.stderr
     assert "Traceback" not in result.stderr
 
 

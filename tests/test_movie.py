@@ -1,10 +1,15 @@
 """Movies and the render command: one frame per snapshot, readable back."""
 
+import os
+import re
+import stat
+
 import numpy as np
 import pytest
 from test_cli_init import protodisk
 
 from protodisk import ic, render
+from protodisk.errors import UsageError
 from protodisk.io import write_tipsy
 
 imageio = pytest.importorskip("imageio.v2")
@@ -76,4 +81,41 @@ def test_render_and_movie_commands(run_dir, tmp_path):
     assert out.returncode == 0, out.stderr
     assert imageio.get_reader(tmp_path / "m.mp4").count_frames() == 5
     out = protodisk("movie", str(tmp_path / "nowhere"), "-o", "x.mp4", cwd=tmp_path)
-    assert out.returncode == 1 and "no snapshot files" in out.stderr
+    assert out.returncode == 2 and "no snapshot files" in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("output", "fps", "message"),
+    [
+        ("m.mp4", 0.0, "fps: 0.0 frames per second; expected a finite number > 0"),
+        ("m.mp4", -2.0, "fps: -2.0 frames per second"),
+        ("m.gif", float("nan"), "fps: nan frames per second"),
+        ("m.mp4", float("inf"), "fps: inf frames per second"),
+        ("m.avi", 10.0, "m.avi' has extension '.avi'; expected one of .mp4, .gif"),
+    ],
+)
+def test_bad_movie_options_are_refused_before_any_snapshot_is_read(tmp_path, output, fps, message):
+    garbage = tmp_path / "snapshot_0000.h5"
+    garbage.write_bytes(b"not HDF5")  # reading it first would be a different error
+    with pytest.raises(UsageError, match=re.escape(message)):
+        render.movie([garbage], tmp_path / output, fps=fps, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["snapshot_0000.h5"]
+
+
+def test_movies_are_written_whole_with_the_umask_permissions(run_dir, tmp_path):
+    previous = os.umask(0o022)
+    try:
+        for name in ("m.mp4", "m.gif"):
+            render.movie(
+                render.snapshot_files(run_dir)[:2],
+                tmp_path / name,
+                view=lambda s: render.View.face_on(60, 32),
+                fps=4.0,
+                progress=False,
+            )
+    finally:
+        os.umask(previous)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.gif", "m.mp4"]
+    assert {stat.S_IMODE((tmp_path / n).stat().st_mode) for n in ("m.gif", "m.mp4")} == {0o644}
+    reader = imageio.get_reader(tmp_path / "m.mp4")
+    assert reader.count_frames() == 2 and reader.get_meta_data()["fps"] == 4.0

@@ -1,6 +1,8 @@
 """Rendering (SPEC §9): the projected kernel, mass conservation, column
 density, palettes, orientation, the IC disk's images, and pynbody's images."""
 
+import os
+import stat
 import warnings
 
 import numpy as np
@@ -8,6 +10,7 @@ import pytest
 from scipy import integrate
 
 from protodisk import _engine, ic, render, sph
+from protodisk.errors import FormatLimitError, UsageError
 
 
 def test_projected_kernel_table_matches_integration_along_the_line_of_sight():
@@ -271,3 +274,120 @@ def test_velocity_arrows_show_rotation_and_its_residual(tmp_path):
     image.arrows = arrows
     image.save_png(tmp_path / "arrows.png")
     assert (tmp_path / "arrows.png").stat().st_size > 0
+
+
+def keplerian_disk(star_mass=2.0, n=100_000, seed=7):
+    """Gas on exactly circular Keplerian orbits about a star of ``star_mass`` Msun
+    at (1, -2, 0) AU moving with (0.01, 0.02, 0) AU per code time."""
+    from protodisk.snapshot import Snapshot
+
+    rng = np.random.default_rng(seed)
+    radius = np.sqrt(rng.uniform(4.0**2, 24.0**2, n))
+    azimuth = rng.uniform(0, 2 * np.pi, n)
+    centre, drift = np.array([1.0, -2.0, 0.0]), np.array([0.01, 0.02, 0.0])
+    speed = np.sqrt(star_mass / radius)
+    pos = centre + np.column_stack(
+        [radius * np.cos(azimuth), radius * np.sin(azimuth), rng.normal(0, 0.3, n)]
+    )
+    vel = drift + np.column_stack([-speed * np.sin(azimuth), speed * np.cos(azimuth), np.zeros(n)])
+    gas = {
+        "id": np.arange(n),
+        "mass": np.full(n, 1e-6),
+        "pos": pos,
+        "vel": vel,
+        "softening": np.full(n, 0.1),
+        "temperature": np.full(n, 50.0),
+    }
+    star = {
+        "id": np.array([n]),
+        "mass": np.array([star_mass]),
+        "pos": centre[None],
+        "vel": drift[None],
+        "softening": np.array([0.4]),
+    }
+    return Snapshot(gas=gas, star=star, planets={k: v[:0] for k, v in star.items()})
+
+
+def test_arrows_of_a_keplerian_disk_have_its_speed_and_no_residual():
+    snap = keplerian_disk()
+    view = render.View.face_on(40.0, 100, center=(1.0, -2.0, 0.0))
+    x, y, vx, vy = render.velocity_arrows(snap, view, cells=40).T
+    radius = np.hypot(x, y)
+    inside = (radius > 6) & (radius < 20)
+    speed = np.hypot(vx, vy)
+    # Each arrow is the mean over the ~60 particles of a 1 AU cell: the circular
+    # speed sqrt(G M / R) at its centre to within the cell's spread in R and
+    # direction and their sampling noise (< 2%), along the azimuth (−y, x).
+    np.testing.assert_allclose(speed[inside], np.sqrt(2.0 / radius[inside]), rtol=0.02)
+    radial = (x * vx + y * vy) / radius
+    assert np.all(np.abs(radial[inside]) < 0.02 * speed[inside])
+    assert np.all((-y * vx + x * vy)[inside] > 0)
+    residual = render.velocity_arrows(snap, view, cells=40, minus_keplerian=True)
+    assert np.max(np.hypot(residual[:, 2], residual[:, 3])) < 1e-12 * speed.max()
+
+
+@pytest.mark.parametrize(
+    ("view", "expected"),
+    [
+        (render.View.face_on(4.0, 40), (0.3, -0.2)),
+        (render.View.edge_on(4.0, 40), (0.3, 0.5)),  # image right x, up z
+        # Rows of Rz(90°): image right is −y, image up is +x.
+        (render.View.from_euler((90.0, 0.0, 0.0), width_au=4.0, pixels=40), (0.2, 0.3)),
+    ],
+)
+def test_a_uniform_velocity_field_gives_arrows_of_its_projection(view, expected):
+    snap = slab()
+    snap.gas["vel"][:] = (0.3, -0.2, 0.5)
+    arrows = render.velocity_arrows(snap, view, cells=8)
+    assert len(arrows) > 0
+    np.testing.assert_allclose(arrows[:, 2:], np.broadcast_to(expected, (len(arrows), 2)))
+
+
+def test_png_with_arrows_is_written_atomically_with_the_umask_permissions(tmp_path):
+    import matplotlib.image
+
+    snap = keplerian_disk(n=5000)
+    view = render.View.face_on(50.0, 60)
+    image = render.splatter(snap, view)
+    image.save_png(tmp_path / "plain_figure.png", title="t")
+    image.arrows = render.velocity_arrows(snap, view, cells=10)
+    previous = os.umask(0o022)
+    try:
+        image.save_png(tmp_path / "arrows.png", title="t")
+    finally:
+        os.umask(previous)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arrows.png", "plain_figure.png"]
+    assert stat.S_IMODE((tmp_path / "arrows.png").stat().st_mode) == 0o644
+    with_arrows = matplotlib.image.imread(tmp_path / "arrows.png")
+    without = matplotlib.image.imread(tmp_path / "plain_figure.png")
+    assert with_arrows.shape == without.shape and np.any(with_arrows != without)
+
+
+def test_pixel_counts_are_bounded_before_any_allocation():
+    from protodisk.render.view import MAX_PIXEL_COUNT
+
+    with pytest.raises(
+        FormatLimitError,
+        match=f"16384 × 16384 = 268435456 pixels; an image holds at most {MAX_PIXEL_COUNT}",
+    ):
+        render.View(pixels=(16384, 16384))
+    with pytest.raises(
+        UsageError,
+        match=r"height_au: 1e\+300 is not allowed \(expected > 0 and at most 16384 pixels "
+        r"of 0.01 AU\)",
+    ):
+        render.View(width_au=1.0, pixels=100, height_au=1e300)
+    with pytest.raises(FormatLimitError, match="10000 × 10000 = 100000000 pixels"):
+        render.splat([0.0], [0.0], [1.0], [1.0], 10_000, 10_000)
+    with pytest.raises(UsageError, match="pixels: 0 is not allowed"):
+        render.splat([0.0], [0.0], [1.0], [1.0], 0, 10)
+
+
+def test_following_a_planet_that_is_not_there_is_refused_naming_it():
+    snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=500, seed=1)
+    for planet in (1, 5, -1):
+        with pytest.raises(
+            UsageError,
+            match=rf"planet: {planet} is not a planet of the snapshot \(1 planet\(s\): 0 to 0\)",
+        ):
+            render.View.follow_planet(snap, planet)

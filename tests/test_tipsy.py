@@ -1,5 +1,7 @@
 """tipsy files: round trips, pynbody in both directions, both byte orders, bad files."""
 
+import os
+import stat
 import struct
 import warnings
 
@@ -7,6 +9,7 @@ import numpy as np
 import pytest
 
 from protodisk import ic
+from protodisk.errors import FormatLimitError
 from protodisk.io import TipsyError, read_tipsy, write_tipsy
 from protodisk.io.tipsy import AU_IN_KPC
 
@@ -112,3 +115,95 @@ def test_truncated_and_corrupted_files_are_refused(tmp_path, snap):
         read_tipsy(tmp_path / "promise.tipsy")
     with pytest.raises(TipsyError, match="no such file"):
         read_tipsy(tmp_path / "missing.tipsy")
+
+
+def gasoline_folder(folder, snap):
+    """A Gasoline-like output folder: disk.00100 (and .iord) written by us, with our
+    disk.param replaced by one of units 2 AU and 3 Msun, and an unrelated other.param."""
+    write_tipsy(snap, folder / "disk.00100")
+    (folder / "disk.param").write_text(
+        f"achOutName = disk\ndKpcUnit = {2 * AU_IN_KPC!r}  # 2 AU\ndMsolUnit = 3.0\n"
+    )
+    (folder / "other.param").write_text(f"dKpcUnit = {5 * AU_IN_KPC!r}\ndMsolUnit = 7.0\n")
+    return folder / "disk.00100"
+
+
+def test_the_parameter_file_named_after_the_snapshot_gives_the_units(tmp_path, snap, caplog):
+    path = gasoline_folder(tmp_path, snap)
+    with caplog.at_level("INFO", logger="protodisk.io.tipsy"):
+        back = read_tipsy(path)
+    assert back.metadata["param_file"] == str(tmp_path / "disk.param")
+    assert f"units from {tmp_path / 'disk.param'}" in caplog.text
+    # The file's numbers are in units of 2 AU and 3 Msun: G = 1 velocities in sqrt(3/2).
+    assert_float32_equal(back.gas["pos"][:, 0] / 2.0, snap.gas["pos"][:, 0])
+    assert_float32_equal(back.gas["mass"] / 3.0, snap.gas["mass"])
+    assert_float32_equal(back.gas["vel"][:, 1] / np.sqrt(1.5), snap.gas["vel"][:, 1])
+    assert back.time == pytest.approx(snap.time * 2.0**1.5 / np.sqrt(3.0), rel=1e-15)
+    named = read_tipsy(path, param=tmp_path / "other.param")
+    assert named.metadata["param_file"] == str(tmp_path / "other.param")
+    assert_float32_equal(named.gas["pos"][:, 0] / 5.0, snap.gas["pos"][:, 0])
+
+
+def test_achoutname_matches_and_unrelated_parameter_files_are_not_used(tmp_path, snap):
+    write_tipsy(snap, tmp_path / "disk.00100")
+    (tmp_path / "disk.param").unlink()
+    (tmp_path / "run.param").write_text(
+        f"achOutName = disk\ndKpcUnit = {2 * AU_IN_KPC!r}\ndMsolUnit = 1.0\n"
+    )
+    assert read_tipsy(tmp_path / "disk.00100").metadata["param_file"] == str(tmp_path / "run.param")
+    (tmp_path / "run.param").rename(tmp_path / "unrelated.param")
+    (tmp_path / "unrelated.param").write_text(f"dKpcUnit = {2 * AU_IN_KPC!r}\ndMsolUnit = 9\n")
+    plain = read_tipsy(tmp_path / "disk.00100")
+    assert plain.metadata["param_file"] is None
+    assert_float32_equal(plain.gas["mass"], snap.gas["mass"])
+
+
+def test_bad_or_ambiguous_parameter_files_are_named(tmp_path, snap):
+    path = gasoline_folder(tmp_path, snap)
+    (tmp_path / "run.param").write_text("achOutName = disk\n")
+    with pytest.raises(TipsyError, match="parameter files disk.param, run.param all belong"):
+        read_tipsy(path)
+    (tmp_path / "run.param").write_text(f"dKpcUnit = {AU_IN_KPC!r}\n")
+    with pytest.raises(TipsyError, match=r"run.param: no dMsolUnit; expected both"):
+        read_tipsy(path, param=tmp_path / "run.param")
+    (tmp_path / "run.param").write_text("dKpcUnit = abc\ndMsolUnit = 1\n")
+    with pytest.raises(TipsyError, match=r"run.param: dKpcUnit = 'abc'; expected a number > 0"):
+        read_tipsy(path, param=tmp_path / "run.param")
+    with pytest.raises(TipsyError, match="nothing.param: no such parameter file"):
+        read_tipsy(path, param=tmp_path / "nothing.param")
+
+
+def test_ids_that_do_not_fit_int32_are_refused_before_any_file_is_written(tmp_path, snap):
+    snap.gas["id"][17] = 2**31
+    try:
+        with pytest.raises(FormatLimitError, match="gas id 2147483648 at particle 17 does not fit"):
+            write_tipsy(snap, tmp_path / "disk.tipsy")
+    finally:
+        snap.gas["id"][17] = 17
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_get_the_umask_permissions(tmp_path, snap):
+    previous = os.umask(0o022)
+    try:
+        write_tipsy(snap, tmp_path / "disk.tipsy")
+    finally:
+        os.umask(previous)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["disk.param", "disk.tipsy", "disk.tipsy.iord"]
+    assert {stat.S_IMODE((tmp_path / n).stat().st_mode) for n in names} == {0o644}
+
+
+def test_non_finite_values_and_times_are_named(tmp_path, snap):
+    write_tipsy(snap, tmp_path / "disk.tipsy")
+    raw = bytearray((tmp_path / "disk.tipsy").read_bytes())
+    gas_bytes = 12 * 4
+    # gas particle 5's eps (field 9) is NaN; then the header's time.
+    raw[32 + 5 * gas_bytes + 9 * 4 : 32 + 5 * gas_bytes + 10 * 4] = struct.pack(">f", np.nan)
+    (tmp_path / "nan.tipsy").write_bytes(bytes(raw))
+    with pytest.raises(TipsyError, match="nan.tipsy: gas softening: value nan at particle 5"):
+        read_tipsy(tmp_path / "nan.tipsy")
+    raw[:8] = struct.pack(">d", np.inf)
+    (tmp_path / "time.tipsy").write_bytes(bytes(raw))
+    with pytest.raises(TipsyError, match="time.tipsy: header time inf; expected a finite"):
+        read_tipsy(tmp_path / "time.tipsy")

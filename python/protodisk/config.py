@@ -11,11 +11,12 @@ import difflib
 import math
 import sys
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from protodisk.ic.models import Disk, Planet, Star
+from protodisk.errors import ConfigError
+from protodisk.ic.models import STRICT, Disk, Planet, Star
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -23,14 +24,10 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 
-class ConfigError(ValueError):
-    """A run file that cannot be used; the message names the file and the field."""
-
-
 class InitialConditions(BaseModel):
     """How the disk is sampled."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     n_particles: int = Field(20_000, ge=100, description="number of gas particles")
     seed: int = Field(1, ge=0, description="seed of the MT19937 generator")
@@ -40,7 +37,7 @@ class InitialConditions(BaseModel):
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
 
 class Physics(_Section):
@@ -51,7 +48,7 @@ class Physics(_Section):
     eos: Literal["isothermal-profile", "isothermal-fixed", "adiabatic", "adiabatic-capped"] = (
         "isothermal-profile"
     )
-    temperature_table: list[tuple[float, float]] | None = Field(
+    temperature_table: list[Annotated[tuple[float, float], Field(strict=False)]] | None = Field(
         None,
         description="(R in AU, T in K) pairs of the profile; default: the disk model's T(R)",
     )
@@ -108,6 +105,14 @@ class Output(_Section):
     run_dir: str = Field("run", min_length=1, description="run directory")
     snapshot_every_years: float = Field(2.55, gt=0, description="snapshot interval, yr")
     checkpoint_every_minutes: float = Field(30.0, gt=0, description="checkpoint interval, wall min")
+    walltime: str | None = Field(
+        None,
+        pattern=r"^[0-9]+:[0-5][0-9]:[0-5][0-9]$",
+        description="wall-time budget HH:MM:SS: checkpoint and exit 75 before it is spent",
+    )
+    progress_every_seconds: float = Field(
+        60.0, gt=0, description="interval of the plain progress lines without a terminal, s"
+    )
 
 
 class SimulationConfig(_Section):
@@ -121,7 +126,7 @@ class SimulationConfig(_Section):
 class RunFile(BaseModel):
     """A whole run file."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     star: Star = Star()
     disk: Disk = Disk()
@@ -131,6 +136,13 @@ class RunFile(BaseModel):
     numerics: Numerics = Numerics()
     output: Output = Output()
     t_end_years: float = Field(326.0, gt=0, description="simulated time to reach, yr")
+
+    @model_validator(mode="after")
+    def _an_equilibrium_disk(self) -> RunFile:
+        from protodisk.ic.disk import check_equilibrium
+
+        check_equilibrium(self.star, self.disk, self.initial_conditions.toomre_q_min)
+        return self
 
     def simulation_config(self) -> SimulationConfig:
         """The simulation's part of the run file."""
@@ -174,6 +186,11 @@ def load_toml(path: str | Path, model: type[Model], kind: str) -> Model:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such {kind}") from None
+    except UnicodeDecodeError as error:
+        problem = f"{path}: not a text file (expected a {kind} in UTF-8: {error})"
+        raise ConfigError(problem) from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot be read as a {kind} ({error.strerror})") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
     try:
@@ -189,7 +206,9 @@ def describe(error: ValidationError, model: type[BaseModel]) -> str:
         location = tuple(item["loc"])
         name = ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in location)
         name = name.replace(".[", "[")
-        if item["type"] == "extra_forbidden":
+        if not location:
+            parts.append(str(item.get("ctx", {}).get("error", item["msg"])))
+        elif item["type"] == "extra_forbidden":
             hint = closest_hint(str(location[-1]), fields_at(model, location))
             parts.append(f"unknown key {name!r}{hint}")
         else:

@@ -15,10 +15,17 @@ from protodisk import units  # noqa: E402
 
 
 def _save(figure: plt.Figure, path: str | Path) -> Path:
+    """Writes the figure atomically (whole or not at all), in the format of the suffix,
+    laid out by matplotlib's constrained layout (one drawing, not two as for a tight box)."""
+    from protodisk.atomic import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(figure)
+    try:
+        figure.set_layout_engine("constrained")
+        with atomic_path(path) as temporary:
+            figure.savefig(temporary, format=path.suffix.lstrip(".") or "png", dpi=120)
+    finally:
+        plt.close(figure)
     return path
 
 
@@ -52,6 +59,41 @@ def history_figure(history: object, rates: object, path: str | Path) -> Path:
         axes.set_ylabel(label)
         axes.legend()
     bottom.set_xlabel("t [yr]")
+    return _save(figure, path)
+
+
+def torque_history_figure(history: object, path: str | Path) -> Path:
+    """The gas's torque on the planet against time (years): total, without the
+    gas within r_H, and that torque's inner and outer parts (Msun AU² yr⁻²)."""
+    t = np.asarray(history["time_years"])
+    figure, axes = plt.subplots(figsize=(6.4, 4.5))
+    for column, label in (
+        ("torque_total", "total"),
+        ("torque_total_excl_hill", "without the gas within r_H"),
+        ("torque_inner", "inner disk (R < a)"),
+        ("torque_outer", "outer disk (R > a)"),
+    ):
+        axes.plot(t, np.asarray(history[column]), "-o", markersize=3, label=label)
+    axes.axhline(0.0, color="grey", linestyle=":")
+    axes.set_xlabel("t [yr]")
+    axes.set_ylabel("Γ [Msun AU² yr⁻²]")
+    axes.legend(fontsize="small")
+    return _save(figure, path)
+
+
+def torque_density_figure(
+    radius_au: np.ndarray, density: np.ndarray, a_au: float, window_years: tuple, path: str | Path
+) -> Path:
+    """The torque density dΓ/dR (Msun AU yr⁻²) against R (AU), averaged over a
+    window (years), with the planet's semi-major axis marked."""
+    figure, axes = plt.subplots(figsize=(6.4, 4.5))
+    axes.plot(radius_au, density, "-")
+    axes.axhline(0.0, color="grey", linestyle=":")
+    axes.axvline(a_au, color="grey", linestyle="--", label=f"a = {a_au:.3g} AU")
+    axes.set_xlabel("R [AU]")
+    axes.set_ylabel("dΓ/dR [Msun AU yr⁻²]")
+    axes.set_title(f"mean over {window_years[0]:.3g}–{window_years[1]:.3g} yr", fontsize="medium")
+    axes.legend()
     return _save(figure, path)
 
 

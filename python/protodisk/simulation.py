@@ -1,28 +1,23 @@
 """Simulation: the engine's state for a Snapshot and a run configuration;
-runs it, writes snapshots, checkpoints and diagnostics, resumes it.
-
-A run directory holds (docs/formats.md):
-
-    run.json                 the configuration, code version, run fingerprint
-    snapshots/snapshot_NNNNN.h5   snapshots (NNNNN counts them; 00000 is t = 0)
-    checkpoints/checkpoint.h5     the latest checkpoint (written atomically)
-    diagnostics.csv          one row per base step: energies, momenta, rungs, wall time
-    log.txt                  when the run started, resumed, stopped, and where it was
+runs it, writes snapshots, checkpoints and diagnostics into its run
+directory (``protodisk.run_directory.RunDirectory``, the one owner of those
+files and of their lock), resumes it.
 
 The engine advances whole base steps; snapshots and checkpoints are taken
 between base steps, where every particle is synchronised, so a resumed run
-continues with the same bits as one never stopped.
+continues with the same bits as one never stopped. SIGINT, SIGTERM, SIGHUP
+and SIGUSR1 abandon the base step under way (the engine puts it back) and
+end the run with a checkpoint of its start.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import logging
 import math
+import numbers
 import os
-import shutil
 import signal
 import threading
 import time as wallclock
@@ -32,40 +27,51 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import h5py
 import numpy as np
 
 from protodisk import _engine, units
 from protodisk.config import Physics, SimulationConfig
+from protodisk.errors import (
+    FormatLimitError,
+    NumericalError,
+    RunDirectoryError,
+    UsageError,
+)
 from protodisk.progress import RunProgress
-from protodisk.snapshot import Snapshot, write_atomically
+from protodisk.run_directory import RunDirectory
+from protodisk.snapshot import Snapshot
 
 if TYPE_CHECKING:
+    import h5py
     import pandas as pd
+
+__all__ = ["NumericalError", "RunDirectoryError", "RunSummary", "Simulation"]
 
 log = logging.getLogger(__name__)
 
 #: Groups of a checkpoint: the engine's two families.
 FAMILIES = ("gas", "bodies")
-#: Version of the checkpoint layout.
-CHECKPOINT_FORMAT = 1
+#: Version of the checkpoint layout (2: the configuration's digest, checkpoint.prev.h5).
+CHECKPOINT_FORMAT = 2
 #: Energy unit of the diagnostics: Msun AU² yr⁻² per code unit.
 ENERGY_PER_CODE = units.CODE_TIME_PER_YEAR**2
 #: Momentum per code unit in Msun AU yr⁻¹ (angular momentum: Msun AU² yr⁻¹).
 MOMENTUM_PER_CODE = units.CODE_TIME_PER_YEAR
 
 
-class RunDirectoryError(RuntimeError):
-    """A run directory that cannot be used for what was asked."""
-
-
-class NumericalError(RuntimeError):
-    """The integration broke down; the message names the particles and the kept checkpoint."""
+#: Engine particle slots are u32.
+MAX_PARTICLES = 2**32 - 1
 
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What a call of ``Simulation.run`` did."""
+    """What a call of ``Simulation.run`` did.
+
+    ``interrupted`` is True when the run stopped before its end time: on a
+    signal (``stop_signal``, e.g. ``signal.SIGTERM``) or because the wall-time
+    budget was reached (``walltime_reached``); a checkpoint of where it
+    stopped was written either way.
+    """
 
     time_years: float
     base_steps: int
@@ -74,6 +80,8 @@ class RunSummary:
     snapshots_written: int
     interrupted: bool
     run_dir: Path
+    stop_signal: int | None = None
+    walltime_reached: bool = False
 
     @property
     def years_per_hour(self) -> float:
@@ -105,11 +113,40 @@ def _thermal_setup(
     return kelvin, radius, temperature(radius, Star(**star), Disk(**disk))
 
 
-def _check_threads(threads: int | None) -> int | None:
-    whole = isinstance(threads, int) and not isinstance(threads, bool)
-    if threads is not None and not (whole and threads >= 1):
-        raise ValueError(f"threads = {threads!r}: expected a whole number >= 1 (or None)")
-    return threads
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity, where the OS says)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def check_threads(threads: object) -> int | None:
+    """``threads`` as given if a whole number from 1 to the cores available, else a UsageError."""
+    if threads is None:
+        return None
+    cores = available_cores()
+    whole = isinstance(threads, numbers.Integral) and not isinstance(threads, bool)
+    if not (whole and 1 <= int(threads) <= cores):
+        raise UsageError(
+            f"threads = {threads!r}: expected a whole number from 1 to {cores} "
+            "(the cores available here), or none for all of them"
+        )
+    return int(threads)
+
+
+def check_end_time(t_end_years: object) -> float:
+    """``t_end_years`` as a float if a finite, non-negative real number, else a UsageError."""
+    real = isinstance(t_end_years, numbers.Real) and not isinstance(t_end_years, bool)
+    if not (real and math.isfinite(float(t_end_years)) and float(t_end_years) >= 0):
+        raise UsageError(f"t_end_years = {t_end_years!r}: expected a finite number of years >= 0")
+    return float(t_end_years)
+
+
+def _config_digest(config: SimulationConfig) -> str:
+    """A hash of the configuration as run.json keeps it."""
+    text = json.dumps(config.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _fingerprint(snapshot: Snapshot, config: SimulationConfig) -> str:
@@ -171,62 +208,112 @@ SNAPSHOT_GAS_FIELDS = (
 )
 
 
+#: The signals that stop a run with a checkpoint: Ctrl-C, a batch system's
+#: warning (SIGTERM; Slurm's --signal, HTCondor and PBS also send SIGUSR1),
+#: a closed terminal.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGUSR1)
+
+
+class _Stop:
+    """What ends a run early: a stop signal, or the wall-time budget.
+
+    The engine asks ``is_set()`` before every sub-step (and every 50 ms), so
+    either abandons the base step under way at once."""
+
+    def __init__(self, deadline: float | None) -> None:
+        self.signal: int | None = None
+        self.deadline = deadline
+        self.flag = threading.Event()
+
+    def is_set(self) -> bool:
+        if not self.flag.is_set() and self.deadline is not None:
+            if wallclock.monotonic() >= self.deadline:
+                self.flag.set()
+        return self.flag.is_set()
+
+    @property
+    def walltime_reached(self) -> bool:
+        return self.flag.is_set() and self.signal is None
+
+
 @contextmanager
-def _sigint_flag() -> Iterator[threading.Event]:
-    """Turns Ctrl-C into a flag while the block runs (main thread only)."""
-    stop = threading.Event()
+def _stop_signals(stop: _Stop) -> Iterator[None]:
+    """Turns the stop signals into ``stop`` while the block runs (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
-        yield stop
+        yield
         return
 
     def handler(signum: int, frame: object) -> None:
-        if not stop.is_set():
+        if stop.signal is None:
             log.warning(
-                "Ctrl-C: leaving the base step under way and writing a checkpoint of its start"
+                "%s: leaving the base step under way and writing a checkpoint of its start",
+                signal.Signals(signum).name,
             )
-        stop.set()
+            stop.signal = signum
+        stop.flag.set()
 
-    previous = signal.signal(signal.SIGINT, handler)
+    previous = {number: signal.signal(number, handler) for number in STOP_SIGNALS}
     try:
-        yield stop
+        yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+
+def _parse_walltime(text: str) -> float:
+    hours, minutes, seconds = (float(part) for part in text.split(":"))
+    return 3600.0 * hours + 60.0 * minutes + seconds
 
 
 class Simulation:
     """A simulation of a Snapshot under a configuration, in its run directory.
 
     ``Simulation(snapshot, config)`` starts a new run (refusing a run
-    directory that already holds one unless ``overwrite=True``);
-    ``Simulation.resume(run_dir)`` continues one from its checkpoint;
-    ``t_end_years`` holds the end time of the latest ``run`` call (kept in
-    run.json, so that a resumed run knows where it was going).
-    ``threads`` sets the engine's thread count (default: all cores, or
-    RAYON_NUM_THREADS); results do not depend on it.
+    directory that already holds one unless ``overwrite=True``, the only way
+    a run is discarded); ``Simulation.resume(run_dir)`` continues one from
+    its newest readable checkpoint; ``t_end_years`` holds the end time of
+    the latest ``run`` call (kept in run.json, so that a resumed run knows
+    where it was going). ``threads`` sets the engine's thread count (default:
+    all cores, or RAYON_NUM_THREADS); results do not depend on it.
+
+    The run directory's lock is held while the Simulation writes (and from
+    ``hold_lock()`` until ``close()``, as ``start_or_resume`` does).
     """
 
     def __init__(
         self,
         snapshot: Snapshot,
         config: SimulationConfig | dict | None = None,
-        run_dir: str | Path | None = None,
+        run_dir: str | Path | RunDirectory | None = None,
         threads: int | None = None,
         overwrite: bool = False,
+        origin: dict | None = None,
     ) -> None:
         config = SimulationConfig.model_validate(config if config is not None else {})
         self.config = config
-        self.run_dir = Path(run_dir if run_dir is not None else config.output.run_dir)
-        self.threads = _check_threads(threads)
+        if not isinstance(run_dir, RunDirectory):
+            run_dir = RunDirectory(run_dir if run_dir is not None else config.output.run_dir)
+        self.directory = run_dir
+        self.threads = check_threads(threads)
+        self._held = False
+        total = sum(snapshot.count(family) for family in ("gas", "star", "planets"))
+        if total > MAX_PARTICLES:
+            raise FormatLimitError(
+                f"{total} particles: the engine holds at most {MAX_PARTICLES} (u32 slots)"
+            )
         metadata = snapshot.metadata if isinstance(snapshot.metadata, dict) else {}
         self._kelvin, self._table_r, self._table_t = _thermal_setup(config.physics, metadata)
         self._has_star = snapshot.count("star") > 0
         self._star_mass = float(snapshot.star["mass"][0]) if self._has_star else 1.0
         self._initial_metadata = metadata
+        self._origin = origin
         self._fingerprint = _fingerprint(snapshot, config)
         self._next_snapshot = 0
         self._next_snapshot_time = float(snapshot.time)
         self._diagnostics_rows = 0
         self.t_end_years: float | None = None
+        if self.directory.holds_run() and not overwrite:
+            raise RunDirectoryError(self._already_holds_a_run())
         gas, bodies = _engine_particles(snapshot, config.physics, self._kelvin)
         try:
             engine = _engine.Engine.create(
@@ -240,44 +327,141 @@ class Simulation:
             )
         except _engine.NumericalError as error:
             raise NumericalError(f"the initial forces: {error}") from None
-        self._prepare_directory(overwrite)
         self._engine = engine
-        self._write_run_file()
-        self._write_due_snapshot()
-        self.checkpoint()
-        self._log_event(f"started at t = {self.time_years:.6g} yr")
+        with self.directory.lock():
+            if self.directory.holds_run():
+                if not overwrite:
+                    raise RunDirectoryError(self._already_holds_a_run())
+                self.directory.discard()
+            self._write_due_snapshot()
+            self.checkpoint()
+            # run.json last: a directory without it holds no run (a start cut short).
+            self._write_run_file()
+            self._log_event(f"started at t = {self.time_years:.6g} yr")
+
+    def _already_holds_a_run(self) -> str:
+        return (
+            f"{self.run_dir}: already holds a run; resume it "
+            f"(Simulation.resume or `protodisk resume {self.run_dir}`) "
+            "or start afresh with overwrite=True (--overwrite)"
+        )
 
     @classmethod
-    def resume(cls, run_dir: str | Path, threads: int | None = None) -> Simulation:
-        """The run in ``run_dir`` as its latest checkpoint left it."""
-        run_dir = Path(run_dir)
-        run_file, checkpoint = run_dir / "run.json", run_dir / "checkpoints" / "checkpoint.h5"
-        if not run_file.is_file() or not checkpoint.is_file():
+    def resume(
+        cls,
+        run_dir: str | Path | RunDirectory,
+        threads: int | None = None,
+        allow_version_change: bool = False,
+    ) -> Simulation:
+        """The run in ``run_dir`` as its newest readable checkpoint left it.
+
+        A checkpoint that cannot be read is renamed aside (never deleted) and
+        the previous one is used. A checkpoint of another checkpoint format or
+        code version, or of a configuration other than run.json's, is refused
+        with a RunDirectoryError naming which, unless ``allow_version_change``
+        (then the log notes that the bits may differ from an uninterrupted run).
+        """
+        directory = run_dir if isinstance(run_dir, RunDirectory) else RunDirectory(run_dir)
+        if not directory.holds_run() or not directory.checkpoint_candidates():
             raise RunDirectoryError(
-                f"{run_dir}: no run to resume (expected run.json and checkpoints/checkpoint.h5)"
+                f"{directory.path}: no run to resume "
+                "(expected run.json and checkpoints/checkpoint.h5)"
             )
-        record = json.loads(run_file.read_text())
         self = cls.__new__(cls)
-        self.config = SimulationConfig.model_validate(record["config"])
-        self.run_dir = run_dir
-        self.threads = _check_threads(threads)
-        self._kelvin = record["kelvin_per_c2"]
-        table = record["temperature_table"]
+        self.directory = directory
+        self.threads = check_threads(threads)
+        self._held = False
+        record = directory.read_record()
+        try:
+            self.config = SimulationConfig.model_validate(record["config"])
+            self._kelvin = record["kelvin_per_c2"]
+            table = record["temperature_table"]
+            self._has_star = record["has_star"]
+            self._star_mass = record["star_mass"]
+            self._initial_metadata = record["metadata"]
+            self._fingerprint = record["fingerprint"]
+        except (KeyError, TypeError, ValueError) as error:
+            raise RunDirectoryError(
+                f"{directory.record_path}: not a run record ({error})"
+            ) from None
         self._table_r = None if table is None else np.array([r for r, _ in table])
         self._table_t = None if table is None else np.array([t for _, t in table])
-        self._has_star = record["has_star"]
-        self._star_mass = record["star_mass"]
-        self._initial_metadata = record["metadata"]
-        self._fingerprint = record["fingerprint"]
+        self._origin = record.get("origin")
         self.t_end_years = record.get("t_end_years")
-        with h5py.File(checkpoint, "r") as f:
-            if f.attrs["fingerprint"] != self._fingerprint:
-                raise RunDirectoryError(f"{checkpoint}: belongs to another run than {run_file}")
-            state = {family: {k: v[()] for k, v in f[family].items()} for family in FAMILIES}
-            time, base_steps = float(f.attrs["time"]), int(f.attrs["base_steps"])
-            self._next_snapshot = int(f.attrs["next_snapshot"])
-            self._next_snapshot_time = float(f.attrs["next_snapshot_time"])
-            self._diagnostics_rows = int(f.attrs["diagnostics_rows"])
+        began = wallclock.monotonic()
+        with directory.lock():
+            self._load_checkpoint(allow_version_change)
+            # Reading a checkpoint takes about as long as writing one.
+            self._checkpoint_s = wallclock.monotonic() - began
+            self._truncate_diagnostics()
+            self._log_event(
+                f"resumed at t = {self.time_years:.6g} yr (base step {self.base_steps})"
+            )
+        log.info(
+            "resumed %s at %.3f yr (base step %d)", self.run_dir, self.time_years, self.base_steps
+        )
+        return self
+
+    def _load_checkpoint(self, allow_version_change: bool) -> None:
+        """Restores the engine from the newest readable checkpoint."""
+        import h5py
+
+        from protodisk import __version__
+
+        expected = {
+            "format": CHECKPOINT_FORMAT,
+            "code_version": __version__,
+            "fingerprint": self._fingerprint,
+            "config_digest": _config_digest(self.config),
+        }
+        for path in self.directory.checkpoint_candidates():
+            try:
+                with h5py.File(path, "r") as f:
+                    attributes = {name: f.attrs[name] for name in CHECKPOINT_ATTRIBUTES}
+                    state = {
+                        family: {name: data[()] for name, data in f[family].items()}
+                        for family in FAMILIES
+                    }
+            except (OSError, KeyError, ValueError) as error:
+                self.directory.set_aside(path, str(error))
+                continue
+            found = {
+                "format": int(attributes["format"]),
+                "code_version": str(attributes["code_version"]),
+                "fingerprint": str(attributes["fingerprint"]),
+                "config_digest": str(attributes["config_digest"]),
+            }
+            differ = [
+                f"{name} {found[name]!r} (this run expects {expected[name]!r})"
+                for name in expected
+                if found[name] != expected[name]
+            ]
+            if differ and not (allow_version_change and found["fingerprint"] == self._fingerprint):
+                raise RunDirectoryError(
+                    f"{path}: cannot be continued exactly: its {', '.join(differ)}"
+                    + (
+                        "; --allow-version-change (allow_version_change=True) continues anyway"
+                        if found["fingerprint"] == self._fingerprint
+                        else ""
+                    )
+                )
+            if differ:
+                self._log_event(
+                    f"resumed across a change ({', '.join(differ)}): bits may differ "
+                    "from an uninterrupted run"
+                )
+            self._restore(state, attributes)
+            return
+        raise RunDirectoryError(
+            f"{self.directory.path}: no readable checkpoint (the unreadable ones were renamed "
+            "aside in checkpoints/); the run cannot be resumed"
+        )
+
+    def _restore(self, state: dict, attributes: dict) -> None:
+        time, base_steps = float(attributes["time"]), int(attributes["base_steps"])
+        self._next_snapshot = int(attributes["next_snapshot"])
+        self._next_snapshot_time = float(attributes["next_snapshot_time"])
+        self._diagnostics_rows = int(attributes["diagnostics_rows"])
         self._engine = _engine.Engine.restore(
             state["gas"],
             state["bodies"],
@@ -288,10 +472,34 @@ class Simulation:
             base_steps,
             threads=self.threads,
         )
-        self._truncate_diagnostics()
-        self._log_event(f"resumed at t = {self.time_years:.6g} yr (base step {base_steps})")
-        log.info("resumed %s at %.3f yr (base step %d)", run_dir, self.time_years, base_steps)
+
+    def rewind(self) -> None:
+        """Puts this Simulation back at its run's newest checkpoint (after a
+        NumericalError, say, to inspect or change course from there)."""
+        with self.directory.lock():
+            self._load_checkpoint(allow_version_change=False)
+            self._truncate_diagnostics()
+            self._log_event(f"rewound to t = {self.time_years:.6g} yr")
+
+    # -- the lock ---------------------------------------------------------------------------
+
+    def hold_lock(self) -> None:
+        """Holds the run directory's lock until ``close()``."""
+        if not self._held:
+            self.directory.acquire()
+            self._held = True
+
+    def close(self) -> None:
+        """Gives back the run directory's lock (the Simulation stays usable in memory)."""
+        if self._held:
+            self._held = False
+            self.directory.release()
+
+    def __enter__(self) -> Simulation:
         return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # -- engine parameters ------------------------------------------------------------------
 
@@ -333,19 +541,10 @@ class Simulation:
 
     # -- the run directory ------------------------------------------------------------------
 
-    def _prepare_directory(self, overwrite: bool) -> None:
-        if (self.run_dir / "run.json").exists():
-            if not overwrite:
-                raise RunDirectoryError(
-                    f"{self.run_dir}: already holds a run; resume it "
-                    f"(Simulation.resume or `protodisk resume {self.run_dir}`) "
-                    "or start afresh with overwrite=True (--overwrite)"
-                )
-            for name in ("snapshots", "checkpoints", "analysis", "images"):
-                shutil.rmtree(self.run_dir / name, ignore_errors=True)
-            for name in ("run.json", "run.toml", "diagnostics.csv", "log.txt"):
-                (self.run_dir / name).unlink(missing_ok=True)
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+    @property
+    def run_dir(self) -> Path:
+        """The run directory's path."""
+        return self.directory.path
 
     def _write_run_file(self) -> None:
         from protodisk import __version__
@@ -364,17 +563,13 @@ class Simulation:
             "star_mass": self._star_mass,
             "metadata": self._initial_metadata,
             "t_end_years": self.t_end_years,
+            "origin": self._origin,
         }
-        path = self.run_dir / "run.json"
-        temporary = path.with_name(".run.json.tmp")
-        temporary.write_text(json.dumps(record, indent=2))
-        os.replace(temporary, path)
+        self.directory.write_record(record)
 
     def _log_event(self, text: str) -> None:
         """Appends a dated line to the run's log.txt."""
-        stamp = wallclock.strftime("%Y-%m-%d %H:%M:%S")
-        with open(self.run_dir / "log.txt", "a") as f:
-            f.write(f"{stamp}  {text}\n")
+        self.directory.log_event(text)
 
     # -- state ------------------------------------------------------------------------------
 
@@ -414,8 +609,7 @@ class Simulation:
         reach = self._engine.time + half_step
         if reach < self._next_snapshot_time:
             return 0
-        path = self.run_dir / "snapshots" / f"snapshot_{self._next_snapshot:05d}.h5"
-        self.snapshot().save(path)
+        self.snapshot().save(self.directory.snapshot_path(self._next_snapshot))
         self._next_snapshot += 1
         interval = units.years_to_code(self.config.output.snapshot_every_years)
         while self._next_snapshot_time <= reach:
@@ -423,28 +617,32 @@ class Simulation:
         return 1
 
     def checkpoint(self) -> Path:
-        """Writes the checkpoint (atomically): every bit the run needs to continue."""
-        state = self._engine.state()
+        """Writes a checkpoint (whole or not at all; the previous one is kept
+        as checkpoint.prev.h5): every bit the run needs to continue. The
+        arrays are fetched from the engine and written one at a time, so the
+        write needs little memory beyond the engine's own."""
+        from protodisk import __version__
 
         def write(f: h5py.File) -> None:
-            from protodisk import __version__
-
             f.attrs["format"] = CHECKPOINT_FORMAT
             f.attrs["code_version"] = __version__
             f.attrs["fingerprint"] = self._fingerprint
+            f.attrs["config_digest"] = _config_digest(self.config)
             f.attrs["time"] = self._engine.time
             f.attrs["time_years"] = self.time_years
             f.attrs["base_steps"] = self.base_steps
             f.attrs["next_snapshot"] = self._next_snapshot
             f.attrs["next_snapshot_time"] = self._next_snapshot_time
             f.attrs["diagnostics_rows"] = self._diagnostics_rows
-            for family, arrays in state.items():
+            for family, names in self._engine.array_names().items():
                 group = f.create_group(family)
-                for name, values in arrays.items():
-                    group.create_dataset(name, data=values)
+                for name in names:
+                    group.create_dataset(name, data=self._engine.array(family, name))
 
-        path = self.run_dir / "checkpoints" / "checkpoint.h5"
-        write_atomically(path, write)
+        began = wallclock.monotonic()
+        with self.directory.lock():
+            path = self.directory.write_checkpoint(write)
+        self._checkpoint_s = wallclock.monotonic() - began
         return path
 
     def _diagnostics_columns(self) -> list[str]:
@@ -452,8 +650,6 @@ class Simulation:
         return [*DIAGNOSTIC_COLUMNS, *rungs, *PROFILE_COLUMNS]
 
     def _append_diagnostics(self, d: dict) -> None:
-        path = self.run_dir / "diagnostics.csv"
-        new = not path.exists() or path.stat().st_size == 0
         total = d["kinetic"] + d["potential"] + d["thermal"]
         row = [
             units.code_to_years(d["time"]),
@@ -464,84 +660,126 @@ class Simulation:
             *d["rung_counts"],
             *(d[k] for k in PROFILE_COLUMNS),
         ]
-        with open(path, "a", newline="") as f:
-            writer = csv.writer(f)
-            if new:
-                writer.writerow(self._diagnostics_columns())
-            writer.writerow(row)
+        self.directory.append_diagnostics(self._diagnostics_columns(), row)
         self._diagnostics_rows += 1
 
     def _truncate_diagnostics(self) -> None:
         """Drops diagnostics rows written after the checkpoint (they will be redone)."""
-        path = self.run_dir / "diagnostics.csv"
-        if not path.exists():
-            return
-        lines = path.read_text().splitlines(keepends=True)
-        keep = lines[: 1 + self._diagnostics_rows] if self._diagnostics_rows else []
-        path.write_text("".join(keep))
+        self.directory.truncate_diagnostics(self._diagnostics_rows)
 
     def diagnostics(self) -> pd.DataFrame:
         """The diagnostics table of the run so far (one row per base step)."""
+        import io
+
         import pandas as pd
 
-        path = self.run_dir / "diagnostics.csv"
-        if not path.exists() or path.stat().st_size == 0:
+        lines = self.directory.diagnostics_lines()
+        if not lines:
             return pd.DataFrame(columns=self._diagnostics_columns())
-        return pd.read_csv(path)
+        return pd.read_csv(io.StringIO("\n".join(lines)))
 
     # -- running ----------------------------------------------------------------------------
 
-    def run(self, t_end_years: float, progress: bool = True) -> RunSummary:
-        """Advances whole base steps until the time reaches ``t_end_years``,
-        writing snapshots every ``snapshot_every_years``, checkpoints every
-        ``checkpoint_every_minutes`` of wall time and at the end. Ctrl-C
-        leaves the base step under way at once (its work is redone on
-        resuming, with the same bits), writes a checkpoint of its start and
-        returns with ``interrupted=True``. A particle going NaN or infinite raises
-        NumericalError and keeps the last good checkpoint.
+    def end_time_reached(self, t_end_years: float) -> float:
+        """The time (yr) at which ``run(t_end_years)`` stops: whole base steps,
+        so the first base-step boundary at or after ``t_end_years``."""
+        base = self.config.numerics.base_step_years
+        steps = max(0, math.ceil((t_end_years - self.time_years) / base - 1e-9))
+        return self.time_years + steps * base
+
+    def run(
+        self,
+        t_end_years: float,
+        progress: bool = True,
+        walltime_s: float | None = None,
+        progress_every_s: float | None = None,
+    ) -> RunSummary:
+        """Advances whole base steps until the time reaches ``t_end_years``
+        (the run ends on the first base-step boundary at or past it: see
+        ``end_time_reached``), writing snapshots every ``snapshot_every_years``,
+        checkpoints every ``checkpoint_every_minutes`` of wall time and at the end.
+
+        SIGINT (Ctrl-C), SIGTERM, SIGHUP and SIGUSR1 leave the base step under
+        way at once (its work is redone on resuming, with the same bits),
+        write a checkpoint of its start and return with ``interrupted=True``
+        and ``stop_signal`` set. With ``walltime_s`` (seconds from this call),
+        the run stops the same way before that budget is spent
+        (``walltime_reached``). A particle going NaN or infinite raises
+        NumericalError, keeps the last good checkpoint and leaves this
+        Simulation at the start of the failing base step.
+
+        ``progress``: a live line on a terminal, else (a batch job's log) a
+        plain line to stderr and log.txt every ``progress_every_s`` seconds
+        (default ``output.progress_every_seconds``).
         """
-        if not (isinstance(t_end_years, (int, float)) and math.isfinite(t_end_years)):
-            raise ValueError(f"t_end_years = {t_end_years!r}: expected a finite number of years")
-        if t_end_years < 0:
-            raise ValueError(f"t_end_years = {t_end_years!r}: expected >= 0")
-        if t_end_years != self.t_end_years:
-            self.t_end_years = float(t_end_years)
-            self._write_run_file()
-        base = units.years_to_code(self.config.numerics.base_step_years)
-        remaining = units.years_to_code(t_end_years) - self._engine.time
-        total_steps = max(0, math.ceil(remaining / base - 1e-9))
-        start_years = self.time_years
+        t_end_years = check_end_time(t_end_years)
+        stops_at = self.end_time_reached(t_end_years)
+        if stops_at > t_end_years + 1e-9:
+            log.info(
+                "t_end %.6g yr is not a whole number of base steps: the run stops at %.6g yr",
+                t_end_years,
+                stops_at,
+            )
+        if walltime_s is not None and not (math.isfinite(walltime_s) and walltime_s > 0):
+            raise UsageError(f"walltime_s = {walltime_s!r}: expected a finite number > 0")
+        output = self.config.output
+        if walltime_s is None and output.walltime is not None:
+            walltime_s = _parse_walltime(output.walltime)
+        every_progress = progress_every_s or output.progress_every_seconds
         start = last_checkpoint = wallclock.monotonic()
-        every = 60.0 * self.config.output.checkpoint_every_minutes
-        written = 0
-        interrupted = False
-        with _sigint_flag() as stop, RunProgress(progress, self, t_end_years, total_steps) as bar:
-            for _ in range(total_steps):
-                try:
-                    diagnostics = self._engine.advance(
-                        stop, bar.within_step if bar.enabled else None
-                    )
-                except _engine.NumericalError as error:
-                    self._log_event(f"stopped: {error}")
-                    raise NumericalError(
-                        f"{error}. The run is stopped in the base step after "
-                        f"t = {self.time_years:.6g} yr; its last good checkpoint is kept in "
-                        f"{self.run_dir / 'checkpoints'}"
-                    ) from None
-                if diagnostics is None:
-                    # Ctrl-C during the base step: the engine is back at its start.
-                    interrupted = True
-                    break
-                self._append_diagnostics(diagnostics)
-                written += self._write_due_snapshot()
-                bar.update(diagnostics)
-                if stop.is_set():
-                    interrupted = True
-                    break
-                if wallclock.monotonic() - last_checkpoint >= every:
-                    self.checkpoint()
-                    last_checkpoint = wallclock.monotonic()
-            self.checkpoint()
+        stop = _Stop(None)
+        with self.directory.lock():
+            if t_end_years != self.t_end_years:
+                self.t_end_years = t_end_years
+                self._write_run_file()
+            base = units.years_to_code(self.config.numerics.base_step_years)
+            remaining = units.years_to_code(t_end_years) - self._engine.time
+            total_steps = max(0, math.ceil(remaining / base - 1e-9))
+            start_years = self.time_years
+            every = 60.0 * output.checkpoint_every_minutes
+            written = 0
+            with (
+                _stop_signals(stop),
+                RunProgress(
+                    progress, self, t_end_years, total_steps, every_progress, self.directory
+                ) as bar,
+            ):
+                for _ in range(total_steps):
+                    if walltime_s is not None:
+                        # Leave room to write the checkpoint before the budget is spent.
+                        margin = min(60.0, 0.1 * walltime_s) + 2.0 * self._checkpoint_s
+                        stop.deadline = start + walltime_s - margin
+                    if stop.is_set():
+                        break
+                    try:
+                        diagnostics = self._engine.advance(
+                            stop, bar.within_step if bar.enabled else None
+                        )
+                    except _engine.NumericalError as error:
+                        message = (
+                            f"at t = {self.time_years:.6g} yr, in base step "
+                            f"{self.base_steps + 1}: {error}. This Simulation is back at "
+                            f"t = {self.time_years:.6g} yr; the last good checkpoint is kept "
+                            f"in {self.run_dir / 'checkpoints'}"
+                        )
+                        self._log_event(f"stopped by a numerical error: {message}")
+                        raise NumericalError(message) from None
+                    if diagnostics is None:
+                        # Stopped during the base step: the engine is back at its start.
+                        break
+                    self._append_diagnostics(diagnostics)
+                    written += self._write_due_snapshot()
+                    bar.update(diagnostics)
+                    if stop.is_set():
+                        break
+                    if wallclock.monotonic() - last_checkpoint >= every:
+                        self.checkpoint()
+                        last_checkpoint = wallclock.monotonic()
+                self.checkpoint()
+        interrupted = (
+            stop.flag.is_set()
+            and self._engine.time < units.years_to_code(t_end_years) - 1e-9 * base
+        )
         summary = RunSummary(
             time_years=self.time_years,
             base_steps=self.base_steps,
@@ -550,19 +788,46 @@ class Simulation:
             snapshots_written=written,
             interrupted=interrupted,
             run_dir=self.run_dir,
-        )
-        self._log_event(
-            f"{'interrupted' if interrupted else 'reached'} t = {self.time_years:.6g} yr after "
-            f"{summary.wall_s:.1f} s ({summary.simulated_years:.6g} yr simulated)"
+            stop_signal=stop.signal if interrupted else None,
+            walltime_reached=interrupted and stop.walltime_reached,
         )
         if interrupted:
+            why = (
+                signal.Signals(stop.signal).name
+                if stop.signal is not None
+                else "the wall-time budget"
+            )
+            self._log_event(
+                f"stopped by {why} at t = {self.time_years:.6g} yr after {summary.wall_s:.1f} s "
+                f"({summary.simulated_years:.6g} yr simulated); checkpoint written"
+            )
             log.warning(
-                "interrupted at %.3f yr; checkpoint written; resume with: protodisk resume %s",
+                "stopped by %s at %.3f yr; checkpoint written; resume with: protodisk resume %s",
+                why,
                 self.time_years,
                 self.run_dir,
             )
+        else:
+            self._log_event(
+                f"reached t = {self.time_years:.6g} yr after {summary.wall_s:.1f} s "
+                f"({summary.simulated_years:.6g} yr simulated)"
+            )
         return summary
 
+
+#: Attributes of a checkpoint.
+CHECKPOINT_ATTRIBUTES = (
+    "format",
+    "code_version",
+    "fingerprint",
+    "config_digest",
+    "time",
+    "time_years",
+    "base_steps",
+    "next_snapshot",
+    "next_snapshot_time",
+    "diagnostics_rows",
+)
 
 #: Diagnostics columns before the rung counts (energies in Msun AU² yr⁻², momenta per yr).
 DIAGNOSTIC_COLUMNS = (

@@ -14,15 +14,20 @@ A suite file (TOML) names a base run file, the axes and how they combine::
 Every run gets its own run directory (DIRECTORY/runs/NAME, the name derived
 from its parameters) with checkpoints. Runs go to a Dask cluster: a
 LocalCluster sized to the machine by default, or any scheduler by address
-(dask-jobqueue for Slurm, PBS or HTCondor: docs/suites.md). A run already
-complete is skipped; a run whose worker dies is retried by Dask and resumes
-from its last checkpoint. When runs finish, their analysis is gathered into
-DIRECTORY/table.parquet and table.csv, with figures of each rate against each
-axis and a map of the classification.
+(dask-jobqueue for Slurm, PBS or HTCondor: docs/suites.md). Runs are started
+or resumed through ``run_directory.start_or_resume`` (never discarding a run
+already there); a run already complete is skipped; a run whose worker dies is
+retried by Dask and resumes from its newest readable checkpoint. A run that
+fails is recorded (status "failed", the error, the last time reached) in
+DIRECTORY/status/NAME.json and the others go on. The table of every run, with
+its status, is written to DIRECTORY/table.parquet and table.csv, with figures
+of each rate against each axis and a map of the classification (of the runs
+that completed); every file whole or not at all.
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import logging
@@ -30,6 +35,7 @@ import math
 import re
 import sys
 import time
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -48,17 +54,23 @@ class Range(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    start: float
-    stop: float
+    start: int | float
+    stop: int | float
     num: int = Field(ge=1, description="number of values")
     log: bool = Field(False, description="logarithmic spacing")
 
-    def values(self) -> list[float]:
+    def values(self) -> list[float] | list[int]:
+        """The values; whole numbers (ints) when start and stop are integers and the
+        linear spacing is whole (a range of seeds or particle counts)."""
         if self.log:
             if self.start <= 0 or self.stop <= 0:
                 raise ValueError("a logarithmic range needs start and stop > 0")
             return [float(v) for v in np.geomspace(self.start, self.stop, self.num)]
-        return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
+        values = np.linspace(self.start, self.stop, self.num)
+        integral = isinstance(self.start, int) and isinstance(self.stop, int)
+        if integral and np.all(values == np.round(values)):
+            return [int(v) for v in np.round(values)]
+        return [float(v) for v in values]
 
 
 class SuiteFile(BaseModel):
@@ -204,46 +216,92 @@ def load_suite(path: str | Path) -> Suite:
     return Suite(spec, path, directory, runs)
 
 
-def run_is_complete(run_dir: Path) -> bool:
-    """True when the run reached its end time and was analysed."""
-    record_path, summary = run_dir / "run.json", run_dir / "analysis" / "summary.json"
-    if not (record_path.is_file() and summary.is_file()):
-        return False
-    import h5py
+#: What happened to a run, in the table's ``status`` column and its status record.
+STARTED = "started"  # computed from t = 0 to its end time (then analysed) in this pass
+RESUMED = "resumed"  # continued from its newest readable checkpoint to its end time
+SKIPPED = "skipped"  # already finished and analysed: nothing computed in this pass
+FAILED = "failed"  # raised: see error_type, error and time_reached_years
+NOT_RUN = "not run"  # no record yet (only in tables read back before a run was tried)
+STATUSES = (STARTED, RESUMED, SKIPPED, FAILED, NOT_RUN)
+#: Statuses of a run that reached its end time and was analysed.
+COMPLETE = (STARTED, RESUMED, SKIPPED)
 
-    record = json.loads(record_path.read_text())
-    with h5py.File(run_dir / "checkpoints" / "checkpoint.h5", "r") as f:
-        reached = float(f.attrs["time_years"])
-    end = record.get("t_end_years")
-    return end is not None and reached >= end - 1e-9
+
+def run_is_complete(run_dir: Path, t_end_years: float | None = None) -> bool:
+    """True when the run reached its end time (``t_end_years``, or the one it
+    was last given) and was analysed (analysis/summary.json)."""
+    from protodisk.run_directory import RunDirectory
+
+    directory = RunDirectory(run_dir)
+    if not (directory.is_finished() and (Path(run_dir) / "analysis" / "summary.json").is_file()):
+        return False
+    if t_end_years is None:
+        return True
+    reached = directory.newest_checkpoint_time()
+    return reached is not None and reached >= t_end_years - 1e-9
+
+
+def _already_done(run: RunFile, run_dir: Path) -> bool:
+    """Finished to this run file's end time, analysed, and made from this run file
+    (physics, numerics, initial conditions): nothing to compute or to lock."""
+    from protodisk.errors import RunDirectoryError
+    from protodisk.run_directory import RunDirectory, changed_fields
+
+    if not run_is_complete(run_dir, run.t_end_years):
+        return False
+    try:
+        origin = RunDirectory(run_dir).read_record().get("origin") or {}
+    except RunDirectoryError:
+        return False
+    before = origin.get("run_file")
+    return before is not None and not changed_fields(before, run.model_dump(mode="json"))
 
 
 def execute_run(run_json: str, threads: int) -> dict:
-    """Runs (or resumes, or skips) one suite run and returns its analysis row.
+    """Runs (or resumes, or skips) one suite run and returns its analysis row;
+    never raises for a failure of the run: the row says ``status = "failed"``
+    with the error's type and text and the last simulated time reached.
 
     Called on a Dask worker; everything it needs is in its arguments and its
-    run directory, so a retry on another worker resumes from the checkpoint.
+    run directory (started or resumed through ``run_directory.start_or_resume``,
+    which holds its lock and never discards a run), so a retry on another
+    worker resumes from the newest readable checkpoint.
     """
-    from protodisk import Simulation, ic
     from protodisk.analysis.report import analyze_run
+    from protodisk.run_directory import RunDirectory, start_or_resume
 
     run = RunFile.model_validate_json(run_json)
     run_dir = Path(run.output.run_dir)
     started = time.monotonic()
-    if run_is_complete(run_dir):
-        status = "skipped"
-    else:
-        if (run_dir / "checkpoints" / "checkpoint.h5").is_file():
-            simulation = Simulation.resume(run_dir, threads=threads)
-            status = "resumed"
+    simulation = None
+    try:
+        if _already_done(run, run_dir):
+            status = SKIPPED
         else:
-            simulation = Simulation(
-                ic.from_run_file(run), run.simulation_config(), threads=threads, overwrite=True
-            )
-            status = "started"
-        simulation.run(run.t_end_years, progress=False)
-        analyze_run(run_dir)
-    return {**analysis_row(run_dir), "status": status, "wall_s": time.monotonic() - started}
+            simulation, how = start_or_resume(run, threads=threads)
+            with simulation:
+                status = SKIPPED if how == "finished" else how
+                if how != "finished":
+                    summary = simulation.run(run.t_end_years, progress=False)
+                    if summary.interrupted:
+                        raise RuntimeError(
+                            f"interrupted at t = {summary.time_years:.6g} yr (checkpoint written)"
+                        )
+            analyze_run(run_dir)
+        row = {**analysis_row(run_dir), "status": status, "error_type": None, "error": None}
+        reached = RunDirectory(run_dir).newest_checkpoint_time()
+    except Exception as error:  # recorded in the table; the suite goes on
+        log.warning("%s failed: %s: %s", run_dir, type(error).__name__, error)
+        row = {"status": FAILED, "error_type": type(error).__name__, "error": str(error)}
+        try:
+            reached = simulation.time_years if simulation is not None else None
+            if reached is None:
+                reached = RunDirectory(run_dir).newest_checkpoint_time()
+        except Exception:  # noqa: BLE001 - the error above is the one to report
+            reached = None
+    row["time_reached_years"] = reached
+    row["wall_s"] = time.monotonic() - started
+    return row
 
 
 def analysis_row(run_dir: Path) -> dict:
@@ -259,6 +317,8 @@ SUMMARY_COLUMNS = (
     "migration_rate_error_au_per_yr",
     "accretion_rate_msun_per_yr",
     "accretion_rate_error_msun_per_yr",
+    "fit_window_kind",
+    "linear_theory_migration_rate_au_per_yr",
     "classification",
     "gap_opened",
     "gap_time_years",
@@ -266,6 +326,51 @@ SUMMARY_COLUMNS = (
     "final_mass_mjup",
     "toomre_q_planet",
 )
+#: Columns on every row, failed or not, after the name and the axes.
+STATUS_COLUMNS = ("status", "error_type", "error", "time_reached_years", "wall_s")
+
+
+def task_key(suite: Suite, run: SuiteRun, token: str = "") -> str:
+    """The Dask key of a run: unique per suite file (its resolved path) and run,
+    plus a per-pass ``token``, so that suites, and passes of one suite, can share
+    a cluster without their tasks taking each other's results."""
+    digest = hashlib.sha256(f"{suite.path.resolve()}\0{run.name}".encode()).hexdigest()[:12]
+    return f"protodisk-{digest}-{run.name}" + (f"-{token}" if token else "")
+
+
+def _status_path(suite: Suite, run: SuiteRun) -> Path:
+    return suite.directory / "status" / f"{run.name}.json"
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, np.generic):
+        return _json_safe(value.item())
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def write_status(suite: Suite, run: SuiteRun, row: dict) -> Path:
+    """Writes a run's row (status, error, analysis) to DIRECTORY/status/NAME.json, atomically."""
+    from protodisk.atomic import write_text
+
+    path = _status_path(suite, run)
+    write_text(path, json.dumps(_json_safe(row), indent=2) + "\n")
+    return path
+
+
+def read_status(suite: Suite, run: SuiteRun) -> dict | None:
+    """A run's last recorded row, or None when it was never tried (or its record is unreadable)."""
+    path = _status_path(suite, run)
+    try:
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return row if isinstance(row, dict) and row.get("status") in STATUSES else None
 
 
 def run_suite(
@@ -275,8 +380,13 @@ def run_suite(
     threads_per_run: int | None = None,
     client: Any = None,
     progress: bool = True,
+    retry_failed: bool = False,
 ) -> pd.DataFrame:
-    """Runs every run of a suite on Dask and returns (and writes) the table.
+    """Runs the runs of a suite on Dask, writes the table and figures, and returns
+    the table: one row per run of the suite, with its ``status`` (see STATUSES),
+    ``error_type``, ``error`` and ``time_reached_years``. A run that fails is
+    recorded and the others go on; nothing here raises for it (the CLI turns
+    failed rows into a RunFailedError after the table is written).
 
     Args:
         suite: a Suite or the path of a suite file.
@@ -284,13 +394,46 @@ def run_suite(
             LocalCluster of ``workers`` processes (default: cores / threads per run).
         threads_per_run: engine threads of each run (default: the suite's).
         client: an existing ``distributed.Client`` (e.g. on a dask-jobqueue cluster).
+        retry_failed: run only the runs whose last record is "failed" (or that
+            have no record); the others keep their recorded rows, untouched.
     """
-    from distributed import Client, LocalCluster, as_completed
-
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
     threads = threads_per_run or suite.spec.threads_per_run
+    records = {r.name: read_status(suite, r) for r in suite.runs}
+    if retry_failed:
+        chosen = [r for r in suite.runs if (records[r.name] or {}).get("status", FAILED) == FAILED]
+    else:
+        chosen = list(suite.runs)
     suite.directory.mkdir(parents=True, exist_ok=True)
+    results = _execute(suite, chosen, threads, scheduler, workers, client, progress)
+    rows = []
+    for r in suite.runs:
+        if r.name in results:
+            row = results[r.name]
+        else:
+            row = records[r.name] or {"status": NOT_RUN}
+        rows.append({**row, "name": r.name, **r.parameters})
+    table = _table(suite, rows)
+    write_report(suite, table)
+    return table
+
+
+def _execute(
+    suite: Suite,
+    chosen: list[SuiteRun],
+    threads: int,
+    scheduler: str | None,
+    workers: int | None,
+    client: Any,
+    progress: bool,
+) -> dict[str, dict]:
+    """Runs ``chosen`` on Dask; returns each run's row (recorded in its status file)."""
+    if not chosen:
+        return {}
+    from distributed import Client, LocalCluster, as_completed
+
     cluster = None
+    own_client = client is None
     if client is None:
         if scheduler is None:
             import os
@@ -306,29 +449,64 @@ def run_suite(
             client = Client(scheduler)
         if progress:
             print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
+    token = uuid.uuid4().hex[:8]
+    results: dict[str, dict] = {}
     try:
         futures = {
             client.submit(
-                execute_run, r.run.model_dump_json(), threads, key=f"protodisk-{r.name}", pure=False
+                execute_run,
+                r.run.model_dump_json(),
+                threads,
+                key=task_key(suite, r, token),
+                pure=False,
             ): r
-            for r in suite.runs
+            for r in chosen
         }
-        rows = []
         tracker = _SuiteProgress(len(futures), progress)
         for future in as_completed(futures):
             r = futures[future]
-            result = future.result()
-            rows.append({"name": r.name, **r.parameters, **result})
+            try:
+                row = future.result()
+            except Exception as error:  # the worker died too often, or the task was lost
+                from protodisk.run_directory import RunDirectory
+
+                try:
+                    reached = RunDirectory(r.run_dir).newest_checkpoint_time()
+                except Exception:  # noqa: BLE001
+                    reached = None
+                row = {
+                    "status": FAILED,
+                    "error_type": type(error).__name__,
+                    "error": str(error) or repr(error),
+                    "time_reached_years": reached,
+                }
+            results[r.name] = row
+            write_status(suite, r, {**row, "name": r.name, **r.parameters})
             # One run per worker thread: the rest wait in the scheduler's queue.
             running = sum(client.nthreads().values()) if progress else 0
-            tracker.done(r.name, result["status"], running)
+            tracker.done(r.name, row["status"], running)
     finally:
-        if cluster is not None:
+        if own_client:
             client.close()
+        if cluster is not None:
             cluster.close()
-    table = pd.DataFrame(rows).sort_values("name", kind="stable").reset_index(drop=True)
-    write_report(suite, table)
-    return table
+    return results
+
+
+def _table(suite: Suite, rows: list[dict]) -> pd.DataFrame:
+    """The rows as a table, sorted by name, with the name, axes and status columns first."""
+    table = pd.DataFrame(rows)
+    for column in STATUS_COLUMNS:
+        if column not in table.columns:
+            table[column] = None
+    first = ["name", *suite.axes, *STATUS_COLUMNS]
+    table = table[first + [c for c in table.columns if c not in first]]
+    return table.sort_values("name", kind="stable").reset_index(drop=True)
+
+
+def failed_runs(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a suite table whose status is "failed"."""
+    return table[table["status"] == FAILED]
 
 
 class _SuiteProgress:
@@ -356,40 +534,60 @@ class _SuiteProgress:
 
 
 def read_table(suite: Suite | str | Path) -> pd.DataFrame:
-    """The table of a suite's finished runs, gathered from their run directories."""
+    """The table of every run of a suite, from their status records (a run without
+    one but finished and analysed is "skipped", else "not run"); computes nothing."""
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
     rows = []
     for r in suite.runs:
-        if run_is_complete(r.run_dir):
-            rows.append(
-                {"name": r.name, **r.parameters, **analysis_row(r.run_dir), "status": "done"}
-            )
-    return pd.DataFrame(rows)
+        row = read_status(suite, r)
+        if row is None:
+            if run_is_complete(r.run_dir, r.run.t_end_years):
+                row = {**analysis_row(r.run_dir), "status": SKIPPED}
+            else:
+                row = {"status": NOT_RUN}
+        rows.append({**row, "name": r.name, **r.parameters})
+    return _table(suite, rows)
 
 
 def write_report(suite: Suite, table: pd.DataFrame) -> list[Path]:
-    """Writes the table (Parquet and CSV) and the figures; returns the figure paths."""
+    """Writes the table (Parquet and CSV, every run with its status; atomically)
+    and the figures of the complete runs; returns the figure paths."""
     from protodisk import plots
+    from protodisk.atomic import atomic_path
 
-    columns = ["name", *suite.axes, *SUMMARY_COLUMNS]
-    table = table[[c for c in columns if c in table.columns]]
-    table.to_parquet(suite.directory / "table.parquet", index=False)
-    table.to_csv(suite.directory / "table.csv", index=False)
-    figures = []
+    columns = ["name", *suite.axes, *STATUS_COLUMNS, *SUMMARY_COLUMNS]
+    table = table.copy()
+    for column in columns:
+        if column not in table.columns:
+            table[column] = None
+    table = table[columns]
+    for column in ("status", "error_type", "error"):
+        table[column] = table[column].astype(object).where(table[column].notna(), None)
+    with atomic_path(suite.directory / "table.parquet") as temporary:
+        table.to_parquet(temporary, index=False)
+    with atomic_path(suite.directory / "table.csv") as temporary:
+        table.to_csv(temporary, index=False)
+    complete = table[table["status"].isin(COMPLETE)]
+    complete = complete.astype(
+        {c: float for c in SUMMARY_COLUMNS if "rate" in c or c == "toomre_q_planet"}
+    )
+    figures: list[Path] = []
+    if complete.empty:
+        return figures
     for axis in suite.axes:
-        if not pd.api.types.is_numeric_dtype(table[axis]) or table[axis].nunique() < 2:
+        if not pd.api.types.is_numeric_dtype(complete[axis]) or complete[axis].nunique() < 2:
             continue
         for rate, label in (
             ("migration_rate_au_per_yr", "migration rate [AU/yr]"),
             ("accretion_rate_msun_per_yr", "accretion rate [Msun/yr]"),
         ):
             target = suite.directory / f"{rate.split('_rate')[0]}_vs_{_slug(axis)}.png"
-            plots.rate_against_axis_figure(table, axis, rate, label, target)
+            plots.rate_against_axis_figure(complete, axis, rate, label, target)
             figures.append(target)
-    x, y = _map_axes(suite, table)
+    x, y = _map_axes(suite, complete)
     if x is not None:
         target = suite.directory / "classification.png"
-        plots.classification_map_figure(table, x, y, target)
+        plots.classification_map_figure(complete, x, y, target)
         figures.append(target)
     return figures
 

@@ -171,22 +171,41 @@ fn numerics(dict: &Bound<'_, PyDict>) -> PyResult<Numerics> {
     })
 }
 
+/// The arrays every family carries, in the order `state` gives them.
+const MOTION_ARRAYS: [&str; 8] =
+    ["id", "mass", "softening", "pos", "vel", "acc", "potential", "rung"];
+
+/// One of a family's `MOTION_ARRAYS` as a numpy array (None for another name).
+fn motion_array<'py>(
+    py: Python<'py>,
+    m: &Motion,
+    name: &str,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    let rows = |v: &[[f64; 3]]| -> PyResult<Bound<'py, PyAny>> {
+        let flat: Vec<f64> = v.iter().flatten().copied().collect();
+        Ok(flat.into_pyarray(py).reshape([v.len(), 3])?.into_any())
+    };
+    Ok(Some(match name {
+        "id" => m.id.clone().into_pyarray(py).into_any(),
+        "mass" => m.mass.clone().into_pyarray(py).into_any(),
+        "softening" => m.softening.clone().into_pyarray(py).into_any(),
+        "pos" => rows(&m.position)?,
+        "vel" => rows(&m.velocity)?,
+        "acc" => rows(&m.acceleration)?,
+        "potential" => m.potential.clone().into_pyarray(py).into_any(),
+        "rung" => m.rung.clone().into_pyarray(py).into_any(),
+        _ => return Ok(None),
+    }))
+}
+
 /// One family's arrays as a dict of numpy arrays.
 fn motion_dict<'py>(py: Python<'py>, m: &Motion) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    let n = m.len();
-    let rows = |v: &[[f64; 3]]| -> PyResult<_> {
-        let flat: Vec<f64> = v.iter().flatten().copied().collect();
-        flat.into_pyarray(py).reshape([n, 3])
-    };
-    out.set_item("id", m.id.clone().into_pyarray(py))?;
-    out.set_item("mass", m.mass.clone().into_pyarray(py))?;
-    out.set_item("softening", m.softening.clone().into_pyarray(py))?;
-    out.set_item("pos", rows(&m.position)?)?;
-    out.set_item("vel", rows(&m.velocity)?)?;
-    out.set_item("acc", rows(&m.acceleration)?)?;
-    out.set_item("potential", m.potential.clone().into_pyarray(py))?;
-    out.set_item("rung", m.rung.clone().into_pyarray(py))?;
+    for name in MOTION_ARRAYS {
+        if let Some(array) = motion_array(py, m, name)? {
+            out.set_item(name, array)?;
+        }
+    }
     Ok(out)
 }
 
@@ -323,6 +342,49 @@ impl Engine {
         out.set_item("gas", gas)?;
         out.set_item("bodies", motion_dict(py, &self.system.bodies)?)?;
         Ok(out)
+    }
+
+    /// The names of the state's arrays: {"gas": [...], "bodies": [...]}, as `state` gives them.
+    fn array_names<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let gas: Vec<&str> = MOTION_ARRAYS
+            .iter()
+            .copied()
+            .chain(self.system.gas_fields.columns_mut().map(|(name, _)| name))
+            .collect();
+        let out = PyDict::new(py);
+        out.set_item("gas", gas)?;
+        out.set_item("bodies", MOTION_ARRAYS.to_vec())?;
+        Ok(out)
+    }
+
+    /// One array of the state (a copy), so that a checkpoint can be written
+    /// one array at a time instead of holding a copy of the whole state.
+    fn array<'py>(
+        &mut self,
+        py: Python<'py>,
+        family: &str,
+        name: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let motion = match family {
+            "gas" => &self.system.gas,
+            "bodies" => &self.system.bodies,
+            other => {
+                return Err(InvalidArgumentError::new_err(format!(
+                    "family: {other:?} (expected \"gas\" or \"bodies\")"
+                )))
+            }
+        };
+        if let Some(array) = motion_array(py, motion, name)? {
+            return Ok(array);
+        }
+        if family == "gas" {
+            for (column, values) in self.system.gas_fields.columns_mut() {
+                if column == name {
+                    return Ok(values.clone().into_pyarray(py).into_any());
+                }
+            }
+        }
+        Err(InvalidArgumentError::new_err(format!("{family}: no array {name:?}")))
     }
 
     /// Simulated time (code units).

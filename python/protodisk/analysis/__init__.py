@@ -28,7 +28,26 @@ from protodisk.analysis.regimes import (
     l4_jacobi_constant,
 )
 from protodisk.analysis.spin import Spin, planet_spin, spin
-from protodisk.analysis.theory import tanaka_migration_rate
+from protodisk.analysis.theory import (
+    LinearTheory,
+    linear_theory,
+    tanaka_migration_rate,
+    tanaka_torque,
+)
+from protodisk.analysis.torque import (
+    Torques,
+    angular_momentum_z,
+    dadt_budget,
+    dadt_torque,
+    gas_torques,
+    jdot_accreted,
+    orbital_angular_momentum,
+    planet_torques,
+    softened_accelerations,
+    spline_force_factor,
+    split_torques,
+    window_mean,
+)
 
 __all__ = [
     "GAP",
@@ -71,5 +90,20 @@ __all__ = [
     "surface_density",
     "surface_density_map",
     "tanaka_migration_rate",
+    "tanaka_torque",
+    "LinearTheory",
+    "linear_theory",
     "toomre_q_profile",
+    "Torques",
+    "angular_momentum_z",
+    "dadt_budget",
+    "dadt_torque",
+    "gas_torques",
+    "jdot_accreted",
+    "orbital_angular_momentum",
+    "planet_torques",
+    "softened_accelerations",
+    "spline_force_factor",
+    "split_torques",
+    "window_mean",
 ]

@@ -1,32 +1,77 @@
-"""The planet's orbit and mass through a run (SPEC §8.3)."""
+"""The planet's orbit, mass and torques through a run (SPEC §8.3, §8.10)."""
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from protodisk import units
+from protodisk.analysis import torque
 from protodisk.analysis.orbit import orbital_elements
 from protodisk.analysis.planet import captured_envelope
+from protodisk.atomic import atomic_path
 from protodisk.snapshot import Snapshot
 
-COLUMNS = ("time_years", "a_au", "e", "inclination_deg", "mass_mjup", "hill_radius_au", "n_members")
+COLUMNS = (
+    "time_years",
+    "a_au",
+    "e",
+    "inclination_deg",
+    "mass_mjup",
+    "hill_radius_au",
+    "n_members",
+    "torque_total",
+    "torque_total_excl_hill",
+    "torque_inner",
+    "torque_outer",
+    "jdot_accreted",
+    "dadt_torque",
+    "dadt_budget",
+)
 
 
-def snapshot_row(path: Path, planet: int) -> tuple:
-    """One history row of a snapshot file."""
+@dataclass(frozen=True, eq=False)
+class SnapshotState:
+    """What one snapshot gives the history: its row up to the torques, the star's
+    mass (Msun), the planet's member ids and every gas particle's z angular
+    momentum about the star (Msun AU² yr⁻¹) by sorted id."""
+
+    row: tuple
+    star_mass_msun: float
+    member_ids: np.ndarray
+    gas_ids: np.ndarray
+    gas_angular_momentum: np.ndarray
+
+    def angular_momentum_of(self, ids: np.ndarray) -> np.ndarray:
+        """The z angular momenta (Msun AU² yr⁻¹) of these gas ids."""
+        return self.gas_angular_momentum[np.searchsorted(self.gas_ids, ids)]
+
+
+def snapshot_state(path: Path, planet: int) -> SnapshotState:
+    """The history row of a snapshot file up to the torques (SPEC §8.1, §8.2,
+    §8.10: Γ on the planet particle, Hill exclusion f = 1 with the envelope's
+    r_H, split at the envelope's a), and what J̇_acc needs from it."""
     snap = Snapshot.load(path)
     envelope = captured_envelope(snap, planet)
-    star = snap.star
+    star, gas = snap.star, snap.gas
     orbit = orbital_elements(
         envelope.centre_au - star["pos"][0],
         envelope.velocity - star["vel"][0],
         units.G * (star["mass"][0] + envelope.mass_msun),
     )
-    return (
+    torques = torque.planet_torques(
+        snap, planet, hill_radius_au=envelope.hill_radius_au, a_au=orbit.a_au
+    )
+    by_id = np.argsort(gas["id"], kind="stable")
+    momentum = torque.angular_momentum_z(
+        gas["pos"][by_id], gas["vel"][by_id], gas["mass"][by_id], star["pos"][0], star["vel"][0]
+    )
+    row = (
         snap.time_years,
         orbit.a_au,
         orbit.eccentricity,
@@ -34,14 +79,44 @@ def snapshot_row(path: Path, planet: int) -> tuple:
         units.msun_to_mjup(envelope.mass_msun),
         envelope.hill_radius_au,
         len(envelope.member_ids),
+        torques.total,
+        torques.total_excl_hill,
+        torques.inner,
+        torques.outer,
     )
+    return SnapshotState(
+        row, float(star["mass"][0]), envelope.member_ids, gas["id"][by_id], momentum
+    )
+
+
+def budget_columns(earlier: SnapshotState | None, later: SnapshotState) -> tuple:
+    """(jdot_accreted, dadt_torque, dadt_budget) of a snapshot's row: J̇_acc and
+    Ṁ_p over the interval since the earlier snapshot (NaN for the first), the
+    rates from the disk's torque (outside r_H) and from the whole budget."""
+    now = dict(zip(COLUMNS, later.row, strict=False))
+    a, e, mass = now["a_au"], now["e"], units.mjup_to_msun(now["mass_mjup"])
+    disk_torque = now["torque_total_excl_hill"]
+    from_torque = float(torque.dadt_torque(a, e, mass, later.star_mass_msun, disk_torque))
+    if earlier is None:
+        return math.nan, from_torque, math.nan
+    before = dict(zip(COLUMNS, earlier.row, strict=False))
+    interval = now["time_years"] - before["time_years"]
+    joined = np.setdiff1d(later.member_ids, earlier.member_ids)
+    left = np.setdiff1d(earlier.member_ids, later.member_ids)
+    jdot = torque.jdot_accreted(
+        earlier.angular_momentum_of(joined), later.angular_momentum_of(left), interval
+    )
+    mass_rate = (mass - units.mjup_to_msun(before["mass_mjup"])) / interval
+    budget = torque.dadt_budget(a, e, mass, later.star_mass_msun, disk_torque, jdot, mass_rate)
+    return jdot, from_torque, float(budget)
 
 
 def planet_history(run: str | Path, planet: int = 0, workers: int = 2) -> pd.DataFrame:
     """A pandas DataFrame of the planet through a run's snapshots (a run
     directory, its snapshots/ folder, or a folder of *.h5), one row per
-    snapshot, computed in parallel and cached in RUN/analysis/history.csv
-    (recomputed when any snapshot is newer than the cache)."""
+    snapshot (columns and units in docs/formats.md), computed in parallel and
+    cached in RUN/analysis/history_planet{N}.csv (recomputed when any snapshot
+    is newer than the cache, or the cache lacks a column)."""
     from protodisk.render.movie import snapshot_files
 
     run = Path(run)
@@ -50,11 +125,14 @@ def planet_history(run: str | Path, planet: int = 0, workers: int = 2) -> pd.Dat
     newest = max(f.stat().st_mtime for f in files)
     if cache.is_file() and cache.stat().st_mtime >= newest:
         cached = pd.read_csv(cache)
-        if len(cached) == len(files):
+        if len(cached) == len(files) and list(cached.columns) == list(COLUMNS):
             return cached
+    rows, earlier = [], None
     with ThreadPoolExecutor(workers) as pool:
-        rows = list(pool.map(lambda f: snapshot_row(f, planet), files))
+        for state in pool.map(lambda f: snapshot_state(f, planet), files):
+            rows.append(state.row + budget_columns(earlier, state))
+            earlier = state
     history = pd.DataFrame(rows, columns=list(COLUMNS))
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    history.to_csv(cache, index=False)
+    with atomic_path(cache) as temporary:
+        history.to_csv(temporary, index=False)
     return history.astype({"n_members": np.int64})

@@ -1,17 +1,46 @@
 """The analysis of a whole run as ``protodisk analyze`` writes it (SPEC §8):
-history (CSV and HDF5), summary (JSON and text) and figures in RUN/analysis."""
+history (CSV and HDF5), summary (JSON and text) and figures in RUN/analysis.
+
+Every input is checked before anything is written (``check_source``); every
+output file is written atomically (whole or not at all)."""
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 import numpy as np
+import pandas as pd
 
 from protodisk import analysis, plots
+from protodisk.atomic import atomic_path, write_text
+from protodisk.errors import InputFileError, UsageError
 from protodisk.snapshot import Snapshot
+
+#: Fewest snapshots a rate fit needs.
+MIN_SNAPSHOTS = 3
+
+#: Names of the fit windows in summary.json ("fit_window_kind") and the sentence.
+WINDOW_GIVEN = "given window"
+WINDOW_WHOLE_RUN = "whole run"
+WINDOW_TRAILING = "automatic trailing window"
+
+#: Width of the radial bins of the torque density dΓ/dR, AU.
+TORQUE_DENSITY_BIN_AU = 0.1
+
+#: summary.json keys of the fit-window means of history columns (SPEC §8.10).
+TORQUE_SUMMARY = {
+    "torque_total_msun_au2_per_yr2": "torque_total",
+    "torque_total_excl_hill_msun_au2_per_yr2": "torque_total_excl_hill",
+    "torque_inner_msun_au2_per_yr2": "torque_inner",
+    "torque_outer_msun_au2_per_yr2": "torque_outer",
+    "jdot_accreted_msun_au2_per_yr2": "jdot_accreted",
+    "migration_rate_from_torque_au_per_yr": "dadt_torque",
+    "migration_rate_from_budget_au_per_yr": "dadt_budget",
+}
 
 
 @dataclass(frozen=True)
@@ -22,17 +51,141 @@ class RunReport:
     directory: Path
 
     def sentence(self) -> str:
-        """The rates, the linear-theory rate and the gap, in one sentence."""
+        """The rates, the fit window, the linear-theory rate and the gap, in one sentence."""
         s = self.summary
         window = s["fit_window_years"]
         gap = f"gap opened at {s['gap_time_years']:.3g} yr" if s["gap_opened"] else "no gap"
+        theory = s["linear_theory_migration_rate_au_per_yr"]
+        theory = "n/a" if theory is None else f"{theory:.3g} AU/yr"
+        kind = s["fit_window_kind"]
+        if kind != WINDOW_WHOLE_RUN:
+            kind += f"; whole run {s['migration_rate_whole_run_au_per_yr']:.3g} AU/yr"
         return (
             f"Migration {s['migration_rate_au_per_yr']:.3g} ± "
-            f"{s['migration_rate_error_au_per_yr']:.2g} AU/yr (linear theory "
-            f"{s['linear_theory_migration_rate_au_per_yr']:.3g}), accretion "
+            f"{s['migration_rate_error_au_per_yr']:.2g} AU/yr over {window[0]:.3g}–"
+            f"{window[1]:.3g} yr ({kind}; linear theory {theory}; from the torque "
+            f"{_rate_text(s['migration_rate_from_torque_au_per_yr'])}, from the budget "
+            f"{_rate_text(s['migration_rate_from_budget_au_per_yr'])}), accretion "
             f"{s['accretion_rate_msun_per_yr']:.3g} ± {s['accretion_rate_error_msun_per_yr']:.2g} "
-            f"Msun/yr over {window[0]:.3g}–{window[1]:.3g} yr; {gap}."
+            f"Msun/yr over {s['accretion_fit_window_years'][0]:.3g}–"
+            f"{s['accretion_fit_window_years'][1]:.3g} yr ({s['accretion_fit_window_kind']}); "
+            f"{gap}."
         )
+
+
+def _rate_text(rate: float | None) -> str:
+    return "n/a" if rate is None else f"{rate:.3g} AU/yr"
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def window_torque_density(
+    files: list[Path], history: object, planet: int, window_years: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """dΓ/dR of the gas outside r_H (SPEC §8.10), Msun AU yr⁻², averaged over the
+    snapshots inside the window (years), in bins of TORQUE_DENSITY_BIN_AU from
+    the star out past the first snapshot's farthest gas; returns (R_au, dΓ/dR)
+    at the bin centres. ``files`` and ``history`` rows are the same snapshots."""
+    time = np.asarray(history["time_years"], dtype=float)
+    chosen = np.flatnonzero((time >= window_years[0]) & (time <= window_years[1]))
+    first = _load(files[0])
+    reach = np.linalg.norm(first.gas["pos"][:, :2] - first.star["pos"][0, :2], axis=1).max()
+    edges = np.arange(0.0, reach + 2 * TORQUE_DENSITY_BIN_AU, TORQUE_DENSITY_BIN_AU)
+    densities = [
+        analysis.planet_torques(
+            _load(files[k]),
+            planet,
+            hill_radius_au=float(history["hill_radius_au"].iloc[k]),
+            a_au=float(history["a_au"].iloc[k]),
+        ).density(edges)
+        for k in chosen
+    ]
+    return 0.5 * (edges[1:] + edges[:-1]), np.mean(densities, axis=0)
+
+
+def _snapshot_time_years(path: Path) -> float:
+    """A snapshot file's time in years, read from its header alone."""
+    try:
+        with h5py.File(path, "r") as f:
+            return float(f["Header"].attrs["TimeYears"])
+    except (OSError, KeyError, ValueError) as error:
+        raise InputFileError(f"{path}: not a protodisk snapshot ({error})") from None
+
+
+def _load(path: Path) -> Snapshot:
+    try:
+        return Snapshot.load(path)
+    except (OSError, ValueError) as error:
+        raise InputFileError(str(error)) from None
+
+
+def check_source(
+    run: str | Path,
+    planet: int = 0,
+    window_years: tuple[float, float] | None = None,
+    clump_density: float | None = None,
+) -> list[Path]:
+    """The snapshot files of a run directory (or folder of snapshots) that
+    ``analyze_run`` may analyse with these options; writes nothing.
+
+    Raises:
+        UsageError: ``run`` is not a directory (e.g. a lone snapshot file),
+            ``planet`` is not one of the planets present, the window is not
+            two finite years start < end holding at least 3 snapshots, or the
+            clump density is not finite and > 0 (Msun/AU³).
+        InputFileError: fewer than 3 snapshots, or a snapshot that cannot be read.
+    """
+    run = Path(run)
+    expected = f"a run directory or a folder with at least {MIN_SNAPSHOTS} snapshots (*.h5)"
+    if not run.exists():
+        raise UsageError(f"{run}: no such file or directory (expected {expected})")
+    if not run.is_dir():
+        raise UsageError(f"{run}: a single file, not a run (expected {expected})")
+    folder = run / "snapshots" if (run / "snapshots").is_dir() else run
+    files = sorted(folder.glob("*.h5"))
+    if len(files) < MIN_SNAPSHOTS:
+        raise InputFileError(
+            f"{run}: {len(files)} snapshot file(s) (*.h5) in {folder} (expected {expected})"
+        )
+    if isinstance(planet, bool) or not isinstance(planet, (int, np.integer)):
+        raise UsageError(f"planet = {planet!r}: expected a whole number (the planet's index)")
+    first = _load(files[0])
+    count = first.count("planets")
+    if not 0 <= planet < count:
+        raise UsageError(
+            f"planet = {planet}: {files[0]} has {count} planet(s) "
+            f"(expected an index from 0 to {count - 1})"
+            if count
+            else f"planet = {planet}: {files[0]} has no planets (the analysis follows a planet)"
+        )
+    if clump_density is not None and not (math.isfinite(clump_density) and clump_density > 0):
+        raise UsageError(
+            f"clump density = {clump_density!r}: expected a finite density > 0 (Msun/AU^3)"
+        )
+    if window_years is not None:
+        if len(window_years) != 2:
+            raise UsageError(f"window = {window_years!r}: expected (start, end) in years")
+        start, end = (float(v) for v in window_years)
+        if not (math.isfinite(start) and math.isfinite(end)) or start >= end:
+            raise UsageError(
+                f"window = ({start:g}, {end:g}) yr: expected finite years with start < end"
+            )
+        times = np.array([_snapshot_time_years(f) for f in files])
+        inside = int(np.sum((times >= start) & (times <= end)))
+        if inside < MIN_SNAPSHOTS:
+            raise UsageError(
+                f"window = ({start:g}, {end:g}) yr holds {inside} of the {len(files)} snapshots "
+                f"({times[0]:.4g}–{times[-1]:.4g} yr; expected at least {MIN_SNAPSHOTS})"
+            )
+    return files
+
+
+def _window_kind(window: tuple[float, float], given: bool, time: np.ndarray) -> str:
+    if given:
+        return WINDOW_GIVEN
+    return WINDOW_WHOLE_RUN if window[0] <= float(time[0]) else WINDOW_TRAILING
 
 
 def analyze_run(
@@ -44,28 +197,35 @@ def analyze_run(
     """Analyses a run directory (or a folder of snapshots) and writes the results.
 
     Args:
-        run: run directory, its snapshots/ folder, or a folder of *.h5.
+        run: run directory, its snapshots/ folder, or a folder of *.h5 (at least 3).
         planet: index of the planet analysed.
-        window_years: (start, end) of the rate fit in years; detected when None.
+        window_years: (start, end) of the rate fit in years; detected when None
+            (the longest trailing straight stretch, possibly the whole run).
         clump_density: find and track clumps denser than this (Msun/AU³) when given.
-    """
-    from protodisk.render.movie import snapshot_files
 
+    Raises:
+        UsageError, InputFileError: as ``check_source``, before anything is written.
+    """
+    files = check_source(run, planet, window_years, clump_density)
     run = Path(run)
-    files = snapshot_files(run)
-    out = (run if run.is_dir() else run.parent) / "analysis"
+    out = run / "analysis"
     history = analysis.planet_history(run, planet=planet)
-    window = tuple(window_years) if window_years else None
+    time = np.asarray(history["time_years"], dtype=float)
+    window = tuple(float(v) for v in window_years) if window_years is not None else None
     rates = analysis.fit_rates(history, window)
+    whole = analysis.fit_rates(history, (float(time[0]), float(time[-1])))
     gap = analysis.gap_opening(history)
-    first, last = Snapshot.load(files[0]), Snapshot.load(files[-1])
-    theory = analysis.tanaka_migration_rate(
-        float(first.gas["mass"].sum()), float(first.planets["mass"][planet])
-    )
-    history.to_csv(out / "history.csv", index=False)
-    with h5py.File(out / "history.h5", "w") as f:
-        for column in history.columns:
-            f[column] = history[column].to_numpy()
+    first, last = _load(files[0]), _load(files[-1])
+    try:
+        theory = analysis.linear_theory(first, planet).as_dict()
+    except ValueError as error:  # too little gas around the planet to fit Σ and T
+        theory = {"linear_theory_migration_rate_au_per_yr": None, "linear_theory_error": str(error)}
+    with atomic_path(out / "history.csv") as temporary:
+        history.to_csv(temporary, index=False)
+    with atomic_path(out / "history.h5") as temporary:
+        with h5py.File(temporary, "w") as f:
+            for column in history.columns:
+                f[column] = history[column].to_numpy()
     radius = np.hypot(*first.gas["pos"][:, :2].T)
     edges = np.geomspace(max(0.5, radius.min()), radius.max(), 40)
     profiles = [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
@@ -76,21 +236,39 @@ def analyze_run(
     exterior = 0
     if clump_density is not None:
         found = [
-            (float(t), analysis.find_clumps(Snapshot.load(f), clump_density))
+            (float(t), analysis.find_clumps(_load(f), clump_density))
             for t, f in zip(history["time_years"], files, strict=True)
         ]
         tracks, _mergers = analysis.track_clumps(found)
         exterior = sum(1 for c in found[-1][1] if c.a_au > a_last)
         plots.clump_tracks_figure(tracks, out / "clumps.png")
+    migration, accretion = rates.migration_au_per_yr, rates.accretion_msun_per_yr
+    torque_radius, torque_density = window_torque_density(files, history, planet, migration.window)
+    with atomic_path(out / f"torque_density_planet{planet}.csv") as temporary:
+        pd.DataFrame({"R_au": torque_radius, "dgamma_dR": torque_density}).to_csv(
+            temporary, index=False
+        )
     summary = {
         "snapshots": len(files),
-        "time_years": [float(history["time_years"].iloc[0]), float(history["time_years"].iloc[-1])],
-        "migration_rate_au_per_yr": rates.migration_au_per_yr.value,
-        "migration_rate_error_au_per_yr": rates.migration_au_per_yr.error,
-        "accretion_rate_msun_per_yr": rates.accretion_msun_per_yr.value,
-        "accretion_rate_error_msun_per_yr": rates.accretion_msun_per_yr.error,
-        "fit_window_years": list(rates.migration_au_per_yr.window),
-        "linear_theory_migration_rate_au_per_yr": theory,
+        "planet": planet,
+        "time_years": [float(time[0]), float(time[-1])],
+        "migration_rate_au_per_yr": migration.value,
+        "migration_rate_error_au_per_yr": migration.error,
+        **{
+            key: _finite_or_none(analysis.window_mean(time, history[column], migration.window))
+            for key, column in TORQUE_SUMMARY.items()
+        },
+        "accretion_rate_msun_per_yr": accretion.value,
+        "accretion_rate_error_msun_per_yr": accretion.error,
+        "fit_window_years": list(migration.window),
+        "fit_window_kind": _window_kind(migration.window, window is not None, time),
+        "accretion_fit_window_years": list(accretion.window),
+        "accretion_fit_window_kind": _window_kind(accretion.window, window is not None, time),
+        "migration_rate_whole_run_au_per_yr": whole.migration_au_per_yr.value,
+        "migration_rate_whole_run_error_au_per_yr": whole.migration_au_per_yr.error,
+        "accretion_rate_whole_run_msun_per_yr": whole.accretion_msun_per_yr.value,
+        "accretion_rate_whole_run_error_msun_per_yr": whole.accretion_msun_per_yr.error,
+        **theory,
         "classification": analysis.classify(gap, exterior, 0),
         "clumps_exterior_to_planet": exterior if clump_density is not None else None,
         "gap_opened": gap.opened,
@@ -98,13 +276,17 @@ def analyze_run(
         "final_a_au": a_last,
         "final_mass_mjup": float(history["mass_mjup"].iloc[-1]),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
     width = max(len(k) for k in summary)
-    (out / "summary.txt").write_text(
-        "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text(
+        out / "summary.txt", "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
     )
     plots.history_figure(history, rates, out / "history.png")
     plots.profiles_figure(profiles, out / "surface_density.png")
     plots.toomre_figure(centres, q, out / "toomre_q.png")
     plots.modes_figure(power, out / "modes.png")
+    plots.torque_history_figure(history, out / "torque.png")
+    plots.torque_density_figure(
+        torque_radius, torque_density, a_last, migration.window, out / "torque_density.png"
+    )
     return RunReport(summary, out)

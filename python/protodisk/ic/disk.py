@@ -152,6 +152,33 @@ def disk_mass_for_toomre_q(q_min: float, star: Star, disk: Disk) -> float:
     return disk.mass_msun * q_now / q_min
 
 
+def check_equilibrium(star: Star, disk: Disk, toomre_q_min: float | None = None) -> None:
+    """Fails (ConfigError) unless rotation can support the disk everywhere in its
+    midplane: v_φ² = −R (a_star + a_disk + a_pressure) > 0 from R_in to R_out.
+    ``toomre_q_min``, when given, sets the disk mass (``disk_mass_for_toomre_q``)."""
+    from protodisk.errors import ConfigError
+
+    field, value = "disk.mass_msun", disk.mass_msun
+    if toomre_q_min is not None:
+        field, value = "initial_conditions.toomre_q_min", toomre_q_min
+        disk = disk.model_copy(
+            update={"mass_msun": disk_mass_for_toomre_q(toomre_q_min, star, disk)}
+        )
+    radius = np.geomspace(disk.r_in_au * (1 + EDGE_MARGIN), disk.r_out_au * (1 - EDGE_MARGIN), 256)
+    a_star = -units.G * star.mass_msun / radius**2
+    a_pressure = 2.5 * sound_speed_squared(radius, star, disk) / radius
+    v_phi_squared = -radius * (a_star + disk_gravity(radius, disk) + a_pressure)
+    unsupported = ~(v_phi_squared > 0)
+    if unsupported.any():
+        where = float(radius[np.argmax(unsupported)])
+        raise ConfigError(
+            f"{field} = {value!r}: gives a disk of {disk.mass_msun:.4g} Msun about a "
+            f"{star.mass_msun:g} Msun star that no rotation supports (v_phi^2 <= 0 at "
+            f"R = {where:.3g} AU); expected a lighter disk"
+            + (" (a larger toomre_q_min)" if toomre_q_min is not None else "")
+        )
+
+
 def hill_radius(semi_major_axis_au: float, planet_mass_msun: float, star_mass_msun: float) -> float:
     """Hill radius r_H = a (M_p/(3 M_*))^(1/3), AU."""
     return semi_major_axis_au * (planet_mass_msun / (3.0 * star_mass_msun)) ** (1.0 / 3.0)
@@ -259,6 +286,7 @@ def disk(
         Toomre Q at each planet and at R_out.
     """
     _check(planets, disk, n_particles)
+    check_equilibrium(star, disk, toomre_q_min)
     if toomre_q_min is not None:
         disk = disk.model_copy(
             update={"mass_msun": disk_mass_for_toomre_q(toomre_q_min, star, disk)}

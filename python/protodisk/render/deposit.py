@@ -6,9 +6,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from protodisk import _engine, sph
+from protodisk import _engine, sph, units
+from protodisk.errors import UsageError
 from protodisk.render.image import Image
-from protodisk.render.view import View
+from protodisk.render.view import View, check_image_size
 from protodisk.snapshot import Snapshot
 
 Selection = np.ndarray | Sequence[int] | Mapping[str, tuple[float, float]] | None
@@ -25,7 +26,9 @@ def splat(
 ) -> np.ndarray:
     """Low level: deposits weights of particles at pixel coordinates (u right,
     v down, h in pixels) into a (height, width) array; each particle's weight
-    is conserved on the (unbounded) grid."""
+    is conserved on the (unbounded) grid. Sizes are bounded as a View's are
+    (UsageError, FormatLimitError) before anything is allocated."""
+    check_image_size(int(width), int(height))
     arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (u, v, h, weight)]
     return _engine.render_deposit(*arrays, int(width), int(height), "splatter", threads)
 
@@ -40,13 +43,13 @@ def select(snapshot: Snapshot, selection: Selection) -> np.ndarray:
         mask = np.ones(n, dtype=bool)
         for name, (low, high) in selection.items():
             if name not in snapshot.gas:
-                raise ValueError(f"selection: the gas has no array {name!r}")
+                raise UsageError(f"selection: the gas has no array {name!r}")
             mask &= (snapshot.gas[name] >= low) & (snapshot.gas[name] <= high)
         return mask
     array = np.asarray(selection)
     if array.dtype == bool:
         if array.shape != (n,):
-            raise ValueError(f"selection: a mask must have {n} entries, not {array.shape}")
+            raise UsageError(f"selection: a mask must have {n} entries, not {array.shape}")
         return array
     return np.isin(snapshot.gas["id"], array)
 
@@ -124,7 +127,7 @@ def splatter(
     """
     gas = snapshot.gas
     if quantity != "surface_density" and quantity not in gas:
-        raise ValueError(
+        raise UsageError(
             f"quantity: {quantity!r} is neither surface_density nor a gas array ({sorted(gas)})"
         )
     h = _smoothing_lengths(snapshot, threads)
@@ -148,23 +151,32 @@ def velocity_arrows(
     minus_keplerian: bool = False,
     selection: Selection = None,
 ) -> np.ndarray:
-    """Mass-weighted mean gas velocity, projected on the image, on a coarse grid.
+    """Density-weighted mean gas velocity in a coarse grid of cells across the
+    view, projected on the image plane (as SPLASH's vector plots).
 
-    Returns rows (x_au, y_au, v_right, v_up) in view coordinates (AU from the
-    view's centre; AU per code time), one per non-empty cell of a
-    ``cells``-wide grid. With ``minus_keplerian`` the circular Keplerian
-    velocity about the star is taken off first (with the star's own motion),
-    which shows how an envelope rotates about its planet.
+    Returns rows (x_au, y_au, v_right, v_up): the centre of each non-empty
+    cell of a ``cells``-wide grid (AU from the view's centre, image x right
+    and y up) and the mass-weighted mean velocity of the gas in its column
+    (the density-weighted mean over the cell's volume), in the star's frame,
+    AU per code time (2π AU/yr; ``units.VELOCITY_UNIT_CM_S``). With
+    ``minus_keplerian`` the circular Keplerian velocity about the star,
+    sqrt(G M_star / R) along the azimuth of the cylindrical radius R about
+    it, is taken off first, which shows the flow's departures from it (an
+    envelope's rotation about its planet, spirals, a gap's edges).
     """
     gas = snapshot.gas
     velocity = gas["vel"] - snapshot.star["vel"][0]
     if minus_keplerian:
         offset = gas["pos"] - snapshot.star["pos"][0]
         radius = np.hypot(offset[:, 0], offset[:, 1])
-        speed = np.sqrt(snapshot.star["mass"][0] / radius)
-        velocity = velocity - speed[:, None] * np.column_stack(
-            [-offset[:, 1] / radius, offset[:, 0] / radius, np.zeros(len(radius))]
-        )
+        with np.errstate(divide="ignore"):
+            # sqrt(G M / R) / R: the circular speed over the radius that the
+            # unnormalized azimuth (−y, x) multiplies.
+            per_radius = np.where(
+                radius > 0, np.sqrt(units.G * snapshot.star["mass"][0]) * radius**-1.5, 0.0
+            )
+        azimuth = np.column_stack([-offset[:, 1], offset[:, 0], np.zeros(len(radius))])
+        velocity = velocity - per_radius[:, None] * azimuth
     u, v, keep = _in_view(snapshot, view, selection)
     x = u[keep] * view.pixel_au - view.width_au / 2
     y = view.height_au / 2 - v[keep] * view.pixel_au
@@ -199,7 +211,7 @@ def pointlike(
     value of ``quantity`` (a gas array) wins; empty pixels are NaN."""
     gas = snapshot.gas
     if quantity not in gas or gas[quantity].ndim != 1:
-        raise ValueError(f"quantity: {quantity!r} is not a scalar gas array ({sorted(gas)})")
+        raise UsageError(f"quantity: {quantity!r} is not a scalar gas array ({sorted(gas)})")
     no_size = np.zeros(len(gas[quantity]))
     data = _render(snapshot, view, no_size, gas[quantity], selection, "pointlike", None)
     return Image(

@@ -6,10 +6,17 @@ from pathlib import Path
 
 import numpy as np
 
+from protodisk import units
+from protodisk.atomic import atomic_path
+from protodisk.errors import UsageError
 from protodisk.render.palettes import palette as palette_by_name
 from protodisk.render.view import View
 
 SCALES = ("log", "linear")
+#: km/s per code velocity unit (AU per code time, 2π AU/yr).
+KM_S_PER_CODE_VELOCITY = units.VELOCITY_UNIT_CM_S / 1e5
+#: Length of the key's arrow as a fraction of the view's width.
+ARROW_KEY_WIDTH = 0.05
 
 
 class Image:
@@ -24,8 +31,9 @@ class Image:
             when first needed, so a render that only wants the floats does
             not pay for them).
         markers: named points (AU) to mark, e.g. the star and the planets.
-        arrows: rows (x_au, y_au, v_right, v_up) to draw as velocity arrows
-            (see ``render.velocity_arrows``).
+        arrows: rows (x_au, y_au, v_right, v_up) to draw as velocity arrows:
+            positions in AU from the view's centre, velocities in AU per code
+            time, drawn with a key in km/s (see ``render.velocity_arrows``).
     """
 
     def __init__(
@@ -40,11 +48,11 @@ class Image:
         arrows: np.ndarray | None = None,
     ) -> None:
         if scale not in SCALES:
-            raise ValueError(f"scale: unknown scale {scale!r} (expected log or linear)")
+            raise UsageError(f"scale: unknown scale {scale!r} (expected log or linear)")
         if limits is not None:
             low, high = limits
             if not high > low or (scale == "log" and not low > 0):
-                raise ValueError(f"limits: {limits} do not suit a {scale} scale")
+                raise UsageError(f"limits: {limits} do not suit a {scale} scale")
         self.data, self.view, self.quantity, self.unit = data, view, quantity, unit
         self.scale = scale
         self._limits = None if limits is None else (float(limits[0]), float(limits[1]))
@@ -100,23 +108,36 @@ class Image:
         scale_bar: bool = False,
         title: str | None = None,
     ) -> None:
-        """Writes the image as PNG: pixel for pixel, or as a figure with a
-        colour bar, a scale bar in AU, markers and a title when asked."""
+        """Writes the image as PNG, atomically: pixel for pixel, or as a figure
+        with a colour bar, a scale bar in AU, markers, velocity arrows (with an
+        arrow-length key in km/s) and a title when asked."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
+        rgb = self.rgb(palette)
+        with atomic_path(path) as temporary:
+            if not (colorbar or scale_bar or title or self.markers or self.arrows is not None):
+                plt.imsave(temporary, rgb, format="png")
+                return
+            figure = self._figure(rgb, palette, colorbar, scale_bar, title)
+            try:
+                figure.savefig(temporary, format="png", dpi=150, bbox_inches="tight")
+            finally:
+                plt.close(figure)
+
+    def _figure(
+        self, rgb: np.ndarray, palette: str, colorbar: bool, scale_bar: bool, title: str | None
+    ) -> object:
+        """The matplotlib figure of ``save_png``."""
+        import matplotlib.pyplot as plt
         from matplotlib.colors import ListedColormap, LogNorm, Normalize
 
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if not (colorbar or scale_bar or title or self.markers or self.arrows is not None):
-            plt.imsave(path, self.rgb(palette))
-            return
         view = self.view
         extent = (-view.width_au / 2, view.width_au / 2, -view.height_au / 2, view.height_au / 2)
         figure, axes = plt.subplots(figsize=(6.4, 6.4 * view.height_px / view.width_px + 0.6))
-        axes.imshow(self.rgb(palette), extent=extent, interpolation="nearest")
+        axes.imshow(rgb, extent=extent, interpolation="nearest")
         axes.set_xlabel("x [AU]")
         axes.set_ylabel("y [AU]")
         for name, point in self.markers.items():
@@ -134,9 +155,8 @@ class Image:
                 markerfacecolor="none",
             )
             axes.annotate(name, (x, y), textcoords="offset points", xytext=(6, 6), color="cyan")
-        if self.arrows is not None and len(self.arrows):
-            x, y, vx, vy = self.arrows.T
-            axes.quiver(x, y, vx, vy, color="white", angles="xy", pivot="middle", width=0.003)
+        if self.arrows is not None:
+            self._draw_arrows(axes)
         if scale_bar:
             length = _round_length(view.width_au / 5)
             x0, y0 = extent[0] + 0.05 * view.width_au, extent[2] + 0.05 * view.height_au
@@ -157,8 +177,32 @@ class Image:
             figure.colorbar(mappable, ax=axes, label=f"{self.quantity} [{self.unit}]")
         if title:
             axes.set_title(title)
-        figure.savefig(path, dpi=150, bbox_inches="tight")
-        plt.close(figure)
+        return figure
+
+    def _draw_arrows(self, axes: object) -> None:
+        """The arrows in km/s, scaled so that the key's speed (1, 2 or 5 times a
+        power of ten, at most the fastest arrow) spans ARROW_KEY_WIDTH of the view."""
+        x, y, v_right, v_up = self.arrows.T
+        v_right, v_up = v_right * KM_S_PER_CODE_VELOCITY, v_up * KM_S_PER_CODE_VELOCITY
+        fastest = float(np.max(np.hypot(v_right, v_up), initial=0.0))
+        if not fastest > 0:
+            return
+        key = _round_length(fastest)
+        arrows = axes.quiver(
+            x,
+            y,
+            v_right,
+            v_up,
+            color="white",
+            angles="xy",
+            scale_units="xy",
+            scale=key / (ARROW_KEY_WIDTH * self.view.width_au),
+            pivot="middle",
+            width=0.003,
+        )
+        axes.quiverkey(
+            arrows, 0.8, 1.03, key, f"{key:g} km/s", labelpos="E", coordinates="axes", color="black"
+        )
 
 
 def _round_length(length: float) -> float:

@@ -8,8 +8,25 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from protodisk.errors import FormatLimitError, UsageError
+
 #: Largest image side, in pixels.
 MAX_PIXELS = 16384
+#: Largest number of pixels of an image (8192², 512 MiB of float64 per rendered array).
+MAX_PIXEL_COUNT = 8192 * 8192
+
+
+def check_image_size(width_px: int, height_px: int) -> None:
+    """UsageError unless both sides are 1 to MAX_PIXELS pixels; FormatLimitError
+    when the image would hold more than MAX_PIXEL_COUNT pixels."""
+    for value in (width_px, height_px):
+        if not 1 <= value <= MAX_PIXELS:
+            raise UsageError(f"pixels: {value} is not allowed (expected 1 to {MAX_PIXELS})")
+    if width_px * height_px > MAX_PIXEL_COUNT:
+        raise FormatLimitError(
+            f"pixels: {width_px} × {height_px} = {width_px * height_px} pixels; "
+            f"an image holds at most {MAX_PIXEL_COUNT}"
+        )
 
 
 class View:
@@ -41,10 +58,10 @@ class View:
         forward = np.asarray(look_along, dtype=float)
         upward = np.asarray(up, dtype=float)
         if forward.shape != (3,) or not np.all(np.isfinite(forward)) or not np.any(forward):
-            raise ValueError(f"look_along: {look_along!r} is not a direction (expected 3 numbers)")
+            raise UsageError(f"look_along: {look_along!r} is not a direction (expected 3 numbers)")
         right = np.cross(forward, upward)
         if not np.linalg.norm(right) > 1e-12 * np.linalg.norm(forward) * np.linalg.norm(upward):
-            raise ValueError(f"up: {up!r} is parallel to look_along {look_along!r}")
+            raise UsageError(f"up: {up!r} is parallel to look_along {look_along!r}")
         forward = forward / np.linalg.norm(forward)
         right = right / np.linalg.norm(right)
         rotation = np.vstack([right, np.cross(right, forward), -forward])
@@ -61,31 +78,38 @@ class View:
     ) -> None:
         centre = np.asarray(center, dtype=float)
         if centre.shape != (3,) or not np.all(np.isfinite(centre)):
-            raise ValueError(f"center: {center!r} is not a finite point (expected 3 numbers)")
+            raise UsageError(f"center: {center!r} is not a finite point (expected 3 numbers)")
         if not (math.isfinite(width_au) and width_au > 0):
-            raise ValueError(f"width_au: {width_au} is not allowed (expected > 0)")
+            raise UsageError(f"width_au: {width_au} is not allowed (expected > 0)")
         if isinstance(pixels, int | np.integer):
             size = (int(pixels), None)
         else:
             size = tuple(int(p) for p in pixels)
             if len(size) != 2:
-                raise ValueError(f"pixels: {pixels!r} (expected an int or (width, height))")
+                raise UsageError(f"pixels: {pixels!r} (expected an int or (width, height))")
         width_px = size[0]
+        if not 1 <= width_px <= MAX_PIXELS:
+            raise UsageError(f"pixels: {width_px} is not allowed (expected 1 to {MAX_PIXELS})")
         if height_au is None:
             height_px = size[1] if size[1] is not None else width_px
-            height_au = width_au * height_px / width_px if width_px > 0 else 0.0
+            height_au = width_au * height_px / width_px
+        elif size[1] is not None:
+            height_px = size[1]
+        elif math.isfinite(height_au) and 0 < height_au <= MAX_PIXELS * width_au / width_px:
+            height_px = max(1, round(width_px * height_au / width_au))
         else:
-            height_px = size[1] if size[1] is not None else round(width_px * height_au / width_au)
-        for name, value in (("pixels", width_px), ("pixels", height_px)):
-            if not 1 <= value <= MAX_PIXELS:
-                raise ValueError(f"{name}: {value} is not allowed (expected 1 to {MAX_PIXELS})")
+            raise UsageError(
+                f"height_au: {height_au} is not allowed (expected > 0 and at most "
+                f"{MAX_PIXELS} pixels of {width_au / width_px} AU)"
+            )
+        check_image_size(width_px, height_px)
         if not math.isclose(width_au / width_px, height_au / height_px, rel_tol=1e-6):
-            raise ValueError(
+            raise UsageError(
                 f"height_au: {height_au} AU over {height_px} pixels does not give square pixels "
                 f"of {width_au / width_px} AU"
             )
         if not depth_au > 0:
-            raise ValueError(f"depth_au: {depth_au} is not allowed (expected > 0)")
+            raise UsageError(f"depth_au: {depth_au} is not allowed (expected > 0)")
         self.center = centre
         self.rotation = np.asarray(rotation, dtype=float)
         self.width_au, self.height_au, self.depth_au = float(width_au), float(height_au), depth_au
@@ -105,7 +129,7 @@ class View:
         right, image up and towards the viewer."""
         rotation = np.asarray(matrix, dtype=float)
         if rotation.shape != (3, 3) or not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9):
-            raise ValueError("matrix: expected a 3 × 3 rotation (orthonormal rows)")
+            raise UsageError("matrix: expected a 3 × 3 rotation (orthonormal rows)")
         view = cls.__new__(cls)
         view._setup(center, rotation, width_au, pixels, height_au, depth_au)
         return view
@@ -161,11 +185,18 @@ class View:
     ) -> View:
         """Face-on, centred on a planet, co-rotating: the star lies to the left
         (image x points from the star to the planet), the orbital motion up."""
+        planets = snapshot.count("planets")
+        if not (isinstance(planet, int | np.integer) and 0 <= planet < planets):
+            present = f"0 to {planets - 1}" if planets else "none"
+            raise UsageError(
+                f"planet: {planet!r} is not a planet of the snapshot ({planets} planet(s): "
+                f"{present})"
+            )
         star = snapshot.star["pos"][0]
         position = snapshot.planets["pos"][planet]
         radial = (position - star) * np.array([1.0, 1.0, 0.0])
         if not np.linalg.norm(radial) > 0:
-            raise ValueError("planet: sits on the disk's axis; no co-rotating frame")
+            raise UsageError("planet: sits on the disk's axis; no co-rotating frame")
         right = radial / np.linalg.norm(radial)
         rotation = np.vstack([right, np.cross([0.0, 0.0, 1.0], right), [0.0, 0.0, 1.0]])
         return cls.from_rotation(rotation, center=position, width_au=width_au, pixels=pixels)

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{System, MAX_RUNG_LIMIT};
+use super::{non_negative, System, MAX_RUNG_LIMIT};
 use crate::error::Result;
 use crate::gravity::field_on_targets;
 use crate::kernel::softened_pair;
@@ -466,7 +466,9 @@ impl System {
                     let since_middle = t
                         - self.gas.kick_time[s]
                         - 0.5 * rung_step(self.numerics.base_step, self.gas.rung[s]);
-                    (self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * since_middle).max(0.0)
+                    non_negative(
+                        self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * since_middle,
+                    )
                 } else {
                     self.gas_fields.thermal[s]
                 };

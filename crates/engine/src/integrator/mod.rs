@@ -411,11 +411,19 @@ impl System {
             profile: self.profile.clone(),
             rung_log_len: self.rung_log.as_ref().map(Vec::len),
         };
-        let diagnostics = self.base_step(&mut stop)?;
-        if diagnostics.is_none() {
-            self.put_back(before_step);
+        // Abandoned or failed, the base step leaves the system as it found it,
+        // so that the run can be inspected, checkpointed or continued.
+        match self.base_step(&mut stop) {
+            Ok(Some(diagnostics)) => Ok(Some(diagnostics)),
+            Ok(None) => {
+                self.put_back(before_step);
+                Ok(None)
+            }
+            Err(error) => {
+                self.put_back(before_step);
+                Err(error)
+            }
         }
-        Ok(diagnostics)
     }
 
     /// Returns the system to its state before an abandoned base step.
@@ -555,7 +563,7 @@ impl System {
                 if let Some(cap) = u_max {
                     u = u.min(cap);
                 }
-                self.gas_fields.thermal[s] = u.max(0.0);
+                self.gas_fields.thermal[s] = non_negative(u);
             }
         }
         for &k in bodies {
@@ -725,25 +733,47 @@ impl System {
         d
     }
 
-    /// Reports particles with a non-finite position, velocity or acceleration.
+    /// Reports particles with a non-finite position, velocity or acceleration
+    /// (and, for gas, smoothing length or thermal variable): up to ten of them,
+    /// each with its id, the quantity that went bad, its position and h.
     fn check_finite(&self, t: f64, gas: &[u32], bodies: &[usize]) -> Result<()> {
         let mut bad = Vec::new();
         let finite = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
         for &s in gas {
             let s = s as usize;
-            let x = self.gas.position_at(s, t);
-            if !(finite(x) && finite(self.gas.velocity[s]) && finite(self.gas.acceleration[s])) {
-                bad.push(format!("gas {} at {:?} AU", self.gas.id[s], self.gas.position[s]));
-            }
+            let (h, thermal) = (self.gas_fields.h[s], self.gas_fields.thermal[s]);
+            let quantity = if !finite(self.gas.position_at(s, t)) {
+                "position"
+            } else if !finite(self.gas.velocity[s]) {
+                "velocity"
+            } else if !finite(self.gas.acceleration[s]) {
+                "acceleration"
+            } else if !(h.is_finite() && h > 0.0) {
+                "smoothing length"
+            } else if !thermal.is_finite() {
+                "thermal variable"
+            } else {
+                continue;
+            };
+            bad.push(format!(
+                "gas id {} ({quantity}) at {:?} AU, h = {h:.4e} AU",
+                self.gas.id[s], self.gas.position[s]
+            ));
         }
         for &k in bodies {
-            let x = self.bodies.position_at(k, t);
-            if !(finite(x)
-                && finite(self.bodies.velocity[k])
-                && finite(self.bodies.acceleration[k]))
-            {
-                bad.push(format!("body {} at {:?} AU", self.bodies.id[k], self.bodies.position[k]));
-            }
+            let quantity = if !finite(self.bodies.position_at(k, t)) {
+                "position"
+            } else if !finite(self.bodies.velocity[k]) {
+                "velocity"
+            } else if !finite(self.bodies.acceleration[k]) {
+                "acceleration"
+            } else {
+                continue;
+            };
+            bad.push(format!(
+                "body id {} ({quantity}) at {:?} AU",
+                self.bodies.id[k], self.bodies.position[k]
+            ));
         }
         if bad.is_empty() {
             return Ok(());
@@ -751,14 +781,25 @@ impl System {
         let shown = bad.len().min(10);
         Err(EngineError::NumericalBreakdown {
             report: format!(
-                "{} particles became non-finite at t = {} (code units) in base step {}: {}{}",
+                "{} particles became non-finite at t = {} (code units), {} into base step {}: {}{}",
                 bad.len(),
                 self.time + t,
-                self.base_steps,
+                t,
+                self.base_steps + 1,
                 bad[..shown].join("; "),
                 if bad.len() > shown { "; ..." } else { "" }
             ),
         })
+    }
+}
+
+/// `u` with negative values (and −0) raised to +0 and a NaN kept (`f64::max`
+/// would turn it into 0 and hide a breakdown that `check_finite` must report).
+pub(crate) fn non_negative(u: f64) -> f64 {
+    if u <= 0.0 {
+        0.0
+    } else {
+        u
     }
 }
 
@@ -776,5 +817,18 @@ impl Profile {
             rebuilds: self.rebuilds - earlier.rebuilds,
             clamped: self.clamped - earlier.clamped,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::non_negative;
+
+    #[test]
+    fn non_negative_raises_negatives_to_zero_and_keeps_a_nan() {
+        assert_eq!(non_negative(-1.5), 0.0);
+        assert_eq!(non_negative(-0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(non_negative(2.5), 2.5);
+        assert!(non_negative(f64::NAN).is_nan());
     }
 }

@@ -1,0 +1,461 @@
+"""RunDirectory: the one owner of a run's files, and of the lock that keeps
+two processes from writing into one run.
+
+A run directory holds (docs/formats.md):
+
+    run.json                      the configuration, code version, run fingerprint, origin
+    run.toml                      a copy of the run file it was made from (CLI runs)
+    checkpoints/checkpoint.h5     the newest checkpoint
+    checkpoints/checkpoint.prev.h5  the one before it (kept until a new one is whole)
+    snapshots/snapshot_NNNNN.h5   snapshots (NNNNN counts them; 00000 is t = 0)
+    diagnostics.csv               one row per base step (appended line by line)
+    log.txt                       when the run started, resumed, stopped, and where it was
+    analysis/, images/            what `protodisk analyze` and the CLI draw
+    .lock                         who holds the run (host, pid, since when)
+
+Every file appears whole or not at all (``protodisk.atomic``); nothing is
+deleted but by ``discard`` (``--overwrite``); a checkpoint that cannot be read
+is renamed aside, never deleted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import json
+import logging
+import os
+import shutil
+import socket
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from protodisk import atomic
+from protodisk.errors import ConfigError, RunDirectoryError, RunLockedError
+
+if TYPE_CHECKING:
+    import h5py
+
+    from protodisk.config import RunFile
+    from protodisk.simulation import Simulation
+    from protodisk.snapshot import Snapshot
+
+log = logging.getLogger(__name__)
+
+#: Files and folders of the layout, the only ones ``discard`` removes.
+LAYOUT_FILES = ("run.json", "run.toml", "diagnostics.csv", "log.txt")
+LAYOUT_FOLDERS = ("snapshots", "checkpoints", "analysis", "images")
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class RunDirectory:
+    """The files of one run, and its lock.
+
+    ``lock()`` (a context manager, re-entrant for this object) holds an
+    exclusive OS lock (``fcntl.flock`` on ``.lock``) while this process writes
+    there; another process, or another RunDirectory object of this one, is
+    refused with a RunLockedError naming the holder's host and pid.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._lock_handle: int | None = None
+        self._lock_depth = 0
+
+    def __repr__(self) -> str:
+        return f"RunDirectory({str(self.path)!r})"
+
+    # -- layout -----------------------------------------------------------------------------
+
+    @property
+    def record_path(self) -> Path:
+        return self.path / "run.json"
+
+    @property
+    def run_file_copy(self) -> Path:
+        return self.path / "run.toml"
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.path / "checkpoints" / "checkpoint.h5"
+
+    @property
+    def previous_checkpoint_path(self) -> Path:
+        return self.path / "checkpoints" / "checkpoint.prev.h5"
+
+    @property
+    def snapshots(self) -> Path:
+        return self.path / "snapshots"
+
+    @property
+    def diagnostics_path(self) -> Path:
+        return self.path / "diagnostics.csv"
+
+    @property
+    def log_path(self) -> Path:
+        return self.path / "log.txt"
+
+    @property
+    def analysis(self) -> Path:
+        return self.path / "analysis"
+
+    @property
+    def images(self) -> Path:
+        return self.path / "images"
+
+    @property
+    def lock_path(self) -> Path:
+        return self.path / ".lock"
+
+    def snapshot_path(self, number: int) -> Path:
+        """Path of snapshot ``number``."""
+        return self.snapshots / f"snapshot_{number:05d}.h5"
+
+    def holds_run(self) -> bool:
+        """True when a run was started here (run.json is written last when a run starts)."""
+        return self.record_path.is_file()
+
+    # -- the lock ---------------------------------------------------------------------------
+
+    def holder(self) -> dict:
+        """Who holds (or last held) the lock: host, pid, since; {} if unknown."""
+        try:
+            return json.loads(self.lock_path.read_text() or "{}")
+        except (OSError, ValueError):
+            return {}
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[RunDirectory]:
+        """Holds the run's lock for the block (re-entrant for this object)."""
+        self.acquire()
+        try:
+            yield self
+        finally:
+            self.release()
+
+    def acquire(self) -> None:
+        """Takes the lock, or raises RunLockedError naming who holds it."""
+        if self._lock_depth:
+            self._lock_depth += 1
+            return
+        self.path.mkdir(parents=True, exist_ok=True)
+        handle = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            os.close(handle)
+            if error.errno not in (errno.EWOULDBLOCK, errno.EACCES):
+                raise
+            raise RunLockedError(self._locked_message()) from None
+        previous = self.holder()
+        if previous.get("pid") and previous.get("host") == socket.gethostname():
+            if not _process_alive(int(previous["pid"])):
+                log.warning(
+                    "%s: stale lock of pid %s (no longer running) taken over",
+                    self.path,
+                    previous["pid"],
+                )
+        record = {
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "since": time.strftime("%Y-%m-%d %H:%M:%S"),
+        }
+        os.ftruncate(handle, 0)
+        os.pwrite(handle, json.dumps(record).encode(), 0)
+        self._lock_handle, self._lock_depth = handle, 1
+
+    def release(self) -> None:
+        """Gives the lock back (when the outermost holder of this object ends)."""
+        if self._lock_depth == 0:
+            return
+        self._lock_depth -= 1
+        if self._lock_depth == 0 and self._lock_handle is not None:
+            # An orderly release leaves no holder behind: only a crash leaves a stale record.
+            os.ftruncate(self._lock_handle, 0)
+            fcntl.flock(self._lock_handle, fcntl.LOCK_UN)
+            os.close(self._lock_handle)
+            self._lock_handle = None
+
+    @property
+    def locked(self) -> bool:
+        """True while this object holds the lock."""
+        return self._lock_depth > 0
+
+    def _locked_message(self) -> str:
+        holder = self.holder()
+        if not holder:
+            who = "another process"
+        else:
+            who = f"pid {holder.get('pid')} on {holder.get('host')} since {holder.get('since')}"
+            same_host = holder.get("host") == socket.gethostname()
+            if same_host and holder.get("pid") == os.getpid():
+                who += " (this process: close the other Simulation of this run first)"
+            elif same_host and not _process_alive(int(holder.get("pid", 0) or 0)):
+                who += " (not running: the lock is stale, left on a file system without locks?)"
+        return (
+            f"{self.path}: the run is in use by {who}; wait for it to end, or stop it "
+            "(it checkpoints on SIGTERM) and run the same command again"
+        )
+
+    # -- records ----------------------------------------------------------------------------
+
+    def read_record(self) -> dict:
+        """run.json, or a RunDirectoryError naming what is wrong."""
+        try:
+            return json.loads(self.record_path.read_text())
+        except FileNotFoundError:
+            raise RunDirectoryError(f"{self.path}: no run here (expected run.json)") from None
+        except (OSError, ValueError) as error:
+            raise RunDirectoryError(f"{self.record_path}: unreadable ({error})") from None
+
+    def write_record(self, record: dict) -> None:
+        """Writes run.json atomically."""
+        atomic.write_text(self.record_path, json.dumps(record, indent=2))
+
+    def write_run_file_copy(self, text: str) -> None:
+        """Keeps a copy of the run file the run was made from."""
+        atomic.write_text(self.run_file_copy, text)
+
+    def log_event(self, text: str) -> None:
+        """Appends a dated line to log.txt."""
+        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+        atomic.append_line(self.log_path, f"{stamp}  {text}")
+
+    # -- diagnostics ------------------------------------------------------------------------
+
+    def append_diagnostics(self, columns: list[str], row: list) -> None:
+        """Appends one row (the header first when the table is new)."""
+        if not self.diagnostics_path.exists() or self.diagnostics_path.stat().st_size == 0:
+            atomic.append_line(self.diagnostics_path, ",".join(columns))
+        atomic.append_line(self.diagnostics_path, ",".join(repr(float(v)) for v in row))
+
+    def truncate_diagnostics(self, rows: int) -> None:
+        """Keeps the header and the first ``rows`` rows (those the checkpoint knows)."""
+        if not self.diagnostics_path.exists():
+            return
+        lines = atomic.read_lines(self.diagnostics_path)
+        keep = lines[: 1 + rows] if rows else []
+        text = "".join(line + "\n" for line in keep)
+        if self.diagnostics_path.read_text() != text:
+            atomic.write_text(self.diagnostics_path, text)
+
+    def diagnostics_lines(self) -> list[str]:
+        """The whole lines of diagnostics.csv (a torn last line is left out)."""
+        if not self.diagnostics_path.exists():
+            return []
+        return atomic.read_lines(self.diagnostics_path)
+
+    # -- checkpoints ------------------------------------------------------------------------
+
+    def write_checkpoint(self, write: Callable[[h5py.File], None]) -> Path:
+        """Writes a new checkpoint whole, then keeps the one it replaces as
+        checkpoint.prev.h5 (SWIFT's .prev): at every moment at least one whole
+        checkpoint is on disk."""
+        from protodisk.snapshot import write_atomically
+
+        path = self.checkpoint_path
+        staged = path.with_name("checkpoint.new.h5")
+        write_atomically(staged, write)
+        if path.exists():
+            os.replace(path, self.previous_checkpoint_path)
+        os.replace(staged, path)
+        return path
+
+    def checkpoint_candidates(self) -> list[Path]:
+        """The checkpoints to try, newest first (a staged one left by a kill
+        between its renames counts as the newest)."""
+        staged = self.checkpoint_path.with_name("checkpoint.new.h5")
+        paths = [staged, self.checkpoint_path, self.previous_checkpoint_path]
+        return [p for p in paths if p.is_file()]
+
+    def set_aside(self, path: Path, why: str) -> Path:
+        """Renames an unreadable file aside (never deletes it); returns the new name."""
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        target = path.with_name(f"{path.name}.unreadable-{stamp}")
+        os.replace(path, target)
+        log.warning("%s: unreadable (%s); renamed to %s", path, why, target.name)
+        self.log_event(f"checkpoint {path.name} unreadable ({why}); renamed to {target.name}")
+        return target
+
+    def newest_checkpoint_time(self) -> float | None:
+        """Simulated time (years) of the newest readable checkpoint, None without one."""
+        import h5py
+
+        for path in self.checkpoint_candidates():
+            try:
+                with h5py.File(path, "r") as f:
+                    return float(f.attrs["time_years"])
+            except (OSError, KeyError, ValueError):
+                continue
+        return None
+
+    def is_finished(self) -> bool:
+        """True when the run reached the end time it was last given."""
+        if not self.holds_run():
+            return False
+        try:
+            end = self.read_record().get("t_end_years")
+        except RunDirectoryError:
+            return False
+        reached = self.newest_checkpoint_time()
+        return end is not None and reached is not None and reached >= end - 1e-9
+
+    # -- overwrite --------------------------------------------------------------------------
+
+    def discard(self) -> None:
+        """Removes the run's files (the layout's own files and folders only):
+        what ``--overwrite`` / ``overwrite=True`` asks. Needs the lock."""
+        if not self.locked:
+            raise RunDirectoryError(f"{self.path}: discarding a run needs its lock")
+        log.warning("%s: discarding the run there (overwrite)", self.path)
+        for name in LAYOUT_FOLDERS:
+            shutil.rmtree(self.path / name, ignore_errors=True)
+        for name in LAYOUT_FILES:
+            (self.path / name).unlink(missing_ok=True)
+
+
+#: Run-file fields that only steer the job: they may change between a run and its rerun.
+STEERING_FIELDS = (
+    "t_end_years",
+    "output.checkpoint_every_minutes",
+    "output.walltime",
+    "output.progress_every_seconds",
+)
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(data, dict):
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            out |= _flatten(value, f"{prefix}.{key}" if prefix else str(key))
+        return out
+    if isinstance(data, list) and data and all(isinstance(v, dict) for v in data):
+        out = {}
+        for k, value in enumerate(data):
+            out |= _flatten(value, f"{prefix}[{k}]")
+        if not data:
+            out[prefix] = []
+        return out
+    return {prefix: data}
+
+
+def changed_fields(before: dict, after: dict) -> list[str]:
+    """Fields of two run files (model dumps) that differ, steering fields aside."""
+    old, new = _flatten(before), _flatten(after)
+    names = sorted(set(old) | set(new))
+    return [
+        f"{name}: {old.get(name, '(absent)')!r} → {new.get(name, '(absent)')!r}"
+        for name in names
+        if old.get(name, "(absent)") != new.get(name, "(absent)")
+        and not any(name == s or name.startswith(s + ".") for s in STEERING_FIELDS)
+    ]
+
+
+def start_or_resume(
+    run: RunFile,
+    *,
+    threads: int | None = None,
+    overwrite: bool = False,
+    allow_version_change: bool = False,
+    initial: Snapshot | None = None,
+    initial_digest: str | None = None,
+    run_file_text: str | None = None,
+) -> tuple[Simulation, str]:
+    """The Simulation of a run file in its run directory: a new run, or the
+    run already there continued, so that the same command run again (a
+    requeued batch job) picks up where it stopped.
+
+    Returns the Simulation (holding the run directory's lock until its
+    ``close()``) and what was done: "started", "resumed" or "finished" (the
+    run had reached ``run.t_end_years``: nothing to compute). A run there made
+    from a run file that differs in anything but the job-steering fields
+    (``STEERING_FIELDS``) is refused with a ConfigError naming the fields;
+    ``overwrite=True`` discards it and starts afresh instead.
+
+    ``initial`` is the snapshot to start from (default: the disk of the run
+    file), ``initial_digest`` a hash of the file it came from (so a rerun
+    with another initial file is refused).
+    """
+    directory = RunDirectory(run.output.run_dir)
+    origin = {"run_file": run.model_dump(mode="json"), "initial_file_sha256": initial_digest}
+    created = not directory.path.exists()
+    try:
+        with directory.lock():
+            simulation, status = _start_or_resume(
+                directory, run, origin, threads, overwrite, allow_version_change, initial
+            )
+            if status == "started" and run_file_text is not None:
+                directory.write_run_file_copy(run_file_text)
+            simulation.hold_lock()
+            return simulation, status
+    except BaseException:
+        if created and not directory.holds_run():
+            # Nothing of a run was made: leave no directory behind to block the next try.
+            for name in (".lock", *LAYOUT_FILES):
+                (directory.path / name).unlink(missing_ok=True)
+            for name in LAYOUT_FOLDERS:
+                shutil.rmtree(directory.path / name, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                directory.path.rmdir()
+        raise
+
+
+def _start_or_resume(
+    directory: RunDirectory,
+    run: RunFile,
+    origin: dict,
+    threads: int | None,
+    overwrite: bool,
+    allow_version_change: bool,
+    initial: Snapshot | None,
+) -> tuple[Simulation, str]:
+    from protodisk.simulation import Simulation
+
+    if directory.holds_run() and not overwrite:
+        record = directory.read_record()
+        before = record.get("origin")
+        if before is None:
+            raise RunDirectoryError(
+                f"{directory.path}: holds a run not made from a run file (it was started "
+                "from Python); continue it with `protodisk resume` or start afresh with "
+                "--overwrite"
+            )
+        changes = changed_fields(before["run_file"], origin["run_file"])
+        if before.get("initial_file_sha256") != origin["initial_file_sha256"]:
+            changes.append("the initial conditions file (--initial) differs")
+        if changes:
+            raise ConfigError(
+                f"{directory.path}: holds a run made from a different run file; changed: "
+                + "; ".join(changes)
+                + ". Use another output.run_dir (--run-dir), or --overwrite to discard it"
+            )
+        simulation = Simulation.resume(
+            directory, threads=threads, allow_version_change=allow_version_change
+        )
+        reached = simulation.time_years >= run.t_end_years - 1e-9
+        return simulation, "finished" if reached else "resumed"
+    if initial is None:
+        from protodisk import ic
+
+        initial = ic.from_run_file(run)
+    simulation = Simulation(
+        initial,
+        run.simulation_config(),
+        run_dir=directory,
+        threads=threads,
+        overwrite=overwrite,
+        origin=origin,
+    )
+    return simulation, "started"
