@@ -194,7 +194,13 @@ def _report_finished(simulation: Simulation) -> int:
     )
     summary = simulation.directory.analysis / "summary.json"
     if summary.is_file():
-        print(RunReport(json.loads(summary.read_text()), summary.parent).sentence())
+        try:
+            print(RunReport(json.loads(summary.read_text()), summary.parent).sentence())
+        except (KeyError, TypeError, ValueError):  # a summary of an older version
+            print(
+                f"Results in {summary.parent}/ (`protodisk analyze {simulation.run_dir}` "
+                "brings them up to date)."
+            )
     return 0
 
 
