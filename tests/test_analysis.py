@@ -319,3 +319,23 @@ def test_planet_spin_of_a_rotating_envelope():
         thin = envelope_snapshot()
         thin.gas["rho"][:] = 0.0
         analysis.planet_spin(thin)
+
+
+def test_sliding_rates_follow_a_rate_that_changes():
+    # a(t) with da/dt = -1e-3 AU/yr for t < 50 yr and -2e-3 after: the windows
+    # wholly on one side recover their rate exactly (noise-free).
+    time = np.arange(0.0, 100.01, 2.5)
+    a = np.where(time < 50, 5.2 - 1e-3 * time, 5.2 - 0.05 - 2e-3 * (time - 50))
+    sliding = analysis.sliding_rates(time, a, width_years=10.0)
+    assert np.allclose(np.diff(sliding.start_years), 2.5)
+    assert np.all(sliding.end_years - sliding.start_years == pytest.approx(10.0))
+    early, late = sliding.end_years <= 50, sliding.start_years >= 50
+    assert sliding.value[early] == pytest.approx(-1e-3, rel=1e-9)
+    assert sliding.value[late] == pytest.approx(-2e-3, rel=1e-9)
+    assert np.all(sliding.error[early | late] < 1e-12)
+    assert sliding.end_years[-1] == pytest.approx(100.0)
+    # A window wider than the run is one fit over all of it.
+    whole = analysis.sliding_rates(time, a, width_years=500.0)
+    assert len(whole.value) == 1 and whole.start_years[0] == 0 and whole.end_years[0] == 100
+    with pytest.raises(ValueError, match="width_years"):
+        analysis.sliding_rates(time, a, width_years=0.0)

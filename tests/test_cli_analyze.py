@@ -66,6 +66,11 @@ def test_analyze_writes_history_summary_and_figures(migrating_run, tmp_path):
     assert summary["classification"] == "Type I migration"
     assert summary["clumps_exterior_to_planet"] == 0
     assert (analysis_dir / "clumps.png").is_file()
+    # The rate in sliding windows (SPEC §8.3): the imposed drift is steady, so
+    # every window finds it.
+    sliding = pd.read_csv(analysis_dir / "rates.csv")
+    assert len(sliding) == 12 - 4 and (analysis_dir / "rates.png").is_file()
+    assert sliding["migration_rate_au_per_yr"].to_numpy() == pytest.approx(-0.01 / 2.55, rel=0.05)
 
 
 def listing(folder):

@@ -62,6 +62,38 @@ def history_figure(history: object, rates: object, path: str | Path) -> Path:
     return _save(figure, path)
 
 
+def rates_against_time_figure(
+    migration: object, accretion: object, whole: object, path: str | Path
+) -> Path:
+    """da/dt (AU/yr) and dM_p/dt (M_Jup/yr) fitted in sliding windows, with
+    bootstrap error bars against the window centres (years), and the
+    whole-run fit as a band: a steady rate stays inside it."""
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 6.0))
+    for axes, sliding, fit, scale, label in (
+        (top, migration, whole.migration_au_per_yr, 1.0, "da/dt [AU/yr]"),
+        (bottom, accretion, whole.accretion_msun_per_yr, 1 / units.MJUP_MSUN, "dM_p/dt [M_Jup/yr]"),
+    ):
+        axes.errorbar(
+            sliding.centre_years,
+            sliding.value * scale,
+            yerr=sliding.error * scale,
+            fmt="o",
+            markersize=3,
+            label=f"windows of {sliding.end_years[0] - sliding.start_years[0]:.3g} yr",
+        )
+        axes.axhspan(
+            (fit.value - fit.error) * scale,
+            (fit.value + fit.error) * scale,
+            color="grey",
+            alpha=0.3,
+            label="whole run",
+        )
+        axes.set_ylabel(label)
+        axes.legend(fontsize="small")
+    bottom.set_xlabel("t [yr] (window centre)")
+    return _save(figure, path)
+
+
 def torque_history_figure(history: object, path: str | Path) -> Path:
     """The gas's torque on the planet against time (years): total, without the
     gas within r_H, and that torque's inner and outer parts (Msun AU² yr⁻²)."""

@@ -345,8 +345,6 @@ def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
         out = {}
         for k, value in enumerate(data):
             out |= _flatten(value, f"{prefix}[{k}]")
-        if not data:
-            out[prefix] = []
         return out
     return {prefix: data}
 

@@ -13,7 +13,16 @@ from protodisk.analysis.profiles import (
     surface_density_map,
     toomre_q_profile,
 )
-from protodisk.analysis.rates import LineFit, Rate, Rates, fit_line, fit_rate, fit_rates
+from protodisk.analysis.rates import (
+    LineFit,
+    Rate,
+    Rates,
+    SlidingRates,
+    fit_line,
+    fit_rate,
+    fit_rates,
+    sliding_rates,
+)
 from protodisk.analysis.regimes import (
     GAP,
     TRIGGERED,
@@ -78,6 +87,8 @@ __all__ = [
     "fit_line",
     "fit_rate",
     "fit_rates",
+    "sliding_rates",
+    "SlidingRates",
     "fourier_modes",
     "largest_relative_deviation",
     "lindblad_radii",

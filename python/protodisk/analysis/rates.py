@@ -80,6 +80,58 @@ def _bootstrap_lines(x: np.ndarray, y: np.ndarray, seed: int) -> tuple[np.ndarra
 
 
 @dataclass(frozen=True)
+class SlidingRates:
+    """Rates fitted in windows of one width slid along the run (SPEC §8.3), so a
+    reader sees whether the rate is steady: window centres and edges (years),
+    slopes and their bootstrap errors (units of ``values`` per year)."""
+
+    centre_years: np.ndarray
+    start_years: np.ndarray
+    end_years: np.ndarray
+    value: np.ndarray
+    error: np.ndarray
+
+
+#: Snapshots in a sliding window when its width is not given.
+SLIDING_WINDOW_POINTS = 5
+
+
+def sliding_rates(
+    time: ArrayLike,
+    values: ArrayLike,
+    width_years: float | None = None,
+    seed: int = 0,
+) -> SlidingRates:
+    """Slopes of ``values`` against ``time`` in windows of ``width_years``
+    (default: the span of ``SLIDING_WINDOW_POINTS`` consecutive points, or the
+    whole run when it has fewer) starting at every point whose window ends
+    inside the run and holds at least 3 points; errors by bootstrap."""
+    t, y = np.asarray(time, dtype=float), np.asarray(values, dtype=float)
+    if t.shape != y.shape or t.ndim != 1 or len(t) < 3:
+        raise ValueError(
+            f"time, values: need equal 1D arrays of >= 3 points, got {t.shape}, {y.shape}"
+        )
+    if width_years is None:
+        points = min(SLIDING_WINDOW_POINTS, len(t))
+        width_years = float(t[points - 1] - t[0])
+    if not (np.isfinite(width_years) and width_years > 0):
+        raise ValueError(f"width_years = {width_years!r}: expected a finite width > 0")
+    slack = 1e-9 * width_years  # so that a window of k spacings holds its k+1 points
+    rows = []
+    for start in t:
+        end = start + width_years
+        if end > t[-1] + slack:
+            break
+        if np.count_nonzero((t >= start) & (t <= end + slack)) >= 3:
+            rate = fit_rate(t, y, (float(start), float(end + slack)), seed)
+            rows.append((start + 0.5 * width_years, start, end, rate.value, rate.error))
+    if not rows:  # the window is wider than the run: one fit over all of it
+        rate = fit_rate(t, y, (float(t[0]), float(t[-1])), seed)
+        rows.append((0.5 * (t[0] + t[-1]), t[0], t[-1], rate.value, rate.error))
+    return SlidingRates(*np.array(rows, dtype=float).T)
+
+
+@dataclass(frozen=True)
 class Rates:
     """Migration rate (AU/yr) and accretion rate (Msun/yr)."""
 

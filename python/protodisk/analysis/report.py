@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from protodisk import analysis, plots
+from protodisk import analysis, plots, units
 from protodisk.atomic import atomic_path, write_text
 from protodisk.errors import InputFileError, UsageError
 from protodisk.snapshot import Snapshot
@@ -243,6 +243,20 @@ def analyze_run(
         exterior = sum(1 for c in found[-1][1] if c.a_au > a_last)
         plots.clump_tracks_figure(tracks, out / "clumps.png")
     migration, accretion = rates.migration_au_per_yr, rates.accretion_msun_per_yr
+    mass_msun = units.mjup_to_msun(np.asarray(history["mass_mjup"], dtype=float))
+    sliding_migration = analysis.sliding_rates(time, np.asarray(history["a_au"], dtype=float))
+    sliding_accretion = analysis.sliding_rates(time, mass_msun)
+    with atomic_path(out / "rates.csv") as temporary:
+        pd.DataFrame(
+            {
+                "window_start_years": sliding_migration.start_years,
+                "window_end_years": sliding_migration.end_years,
+                "migration_rate_au_per_yr": sliding_migration.value,
+                "migration_rate_error_au_per_yr": sliding_migration.error,
+                "accretion_rate_msun_per_yr": sliding_accretion.value,
+                "accretion_rate_error_msun_per_yr": sliding_accretion.error,
+            }
+        ).to_csv(temporary, index=False)
     torque_radius, torque_density = window_torque_density(files, history, planet, migration.window)
     with atomic_path(out / f"torque_density_planet{planet}.csv") as temporary:
         pd.DataFrame({"R_au": torque_radius, "dgamma_dR": torque_density}).to_csv(
@@ -285,6 +299,7 @@ def analyze_run(
     plots.profiles_figure(profiles, out / "surface_density.png")
     plots.toomre_figure(centres, q, out / "toomre_q.png")
     plots.modes_figure(power, out / "modes.png")
+    plots.rates_against_time_figure(sliding_migration, sliding_accretion, whole, out / "rates.png")
     plots.torque_history_figure(history, out / "torque.png")
     plots.torque_density_figure(
         torque_radius, torque_density, a_last, migration.window, out / "torque_density.png"
