@@ -337,3 +337,17 @@ def test_ctrl_c_while_the_disk_is_built_leaves_nothing_behind(tmp_path):
     _, err = child.communicate(timeout=120)
     assert child.returncode == 130 and "Traceback" not in err
     assert not (tmp_path / "tiny").exists()
+
+
+def test_a_run_made_before_a_field_was_added_still_continues(tmp_path):
+    assert protodisk("run", run_file(tmp_path, t_end=0.4), "--quiet", cwd=tmp_path).returncode == 0
+    record_path = tmp_path / "tiny" / "run.json"
+    record = json.loads(record_path.read_text())
+    # As a run made by an earlier version would have it: no fields added since.
+    del record["origin"]["run_file"]["output"]["torque_every_years"]
+    del record["origin"]["run_file"]["planets"][0]["fixed_orbit"]
+    record_path.write_text(json.dumps(record))
+    run_file(tmp_path, t_end=0.6)
+    again = protodisk("run", "tiny.toml", "--quiet", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert Simulation.resume(tmp_path / "tiny").time_years == pytest.approx(0.6)

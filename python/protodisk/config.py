@@ -104,6 +104,12 @@ class Output(_Section):
 
     run_dir: str = Field("run", min_length=1, description="run directory")
     snapshot_every_years: float = Field(2.55, gt=0, description="snapshot interval, yr")
+    torque_every_years: float | None = Field(
+        None,
+        gt=0,
+        description="interval of the torques on each planet (SPEC §8.10) written during the "
+        "run to analysis/torque_planet{N}.csv, yr; none: not written",
+    )
     checkpoint_every_minutes: float = Field(30.0, gt=0, description="checkpoint interval, wall min")
     walltime: str | None = Field(
         None,

@@ -349,6 +349,19 @@ def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix: data}
 
 
+def _with_defaults(run_file: dict) -> dict:
+    """A run file kept in run.json, with the defaults of fields added since it was
+    written (a field the code has since gained is no change of the run)."""
+    from pydantic import ValidationError
+
+    from protodisk.config import RunFile
+
+    try:
+        return RunFile.model_validate(run_file).model_dump(mode="json")
+    except ValidationError:  # a field since removed or renamed: compare as written
+        return run_file
+
+
 def changed_fields(before: dict, after: dict) -> list[str]:
     """Fields of two run files (model dumps) that differ, steering fields aside."""
     old, new = _flatten(before), _flatten(after)
@@ -430,7 +443,7 @@ def _start_or_resume(
                 "from Python); continue it with `protodisk resume` or start afresh with "
                 "--overwrite"
             )
-        changes = changed_fields(before["run_file"], origin["run_file"])
+        changes = changed_fields(_with_defaults(before["run_file"]), origin["run_file"])
         if before.get("initial_file_sha256") != origin["initial_file_sha256"]:
             changes.append("the initial conditions file (--initial) differs")
         if changes:

@@ -29,9 +29,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from protodisk import _engine, units
+from protodisk import _engine, atomic, units
 from protodisk.config import Physics, SimulationConfig
 from protodisk.errors import (
+    ConfigError,
     FormatLimitError,
     NumericalError,
     RunDirectoryError,
@@ -144,8 +145,12 @@ def check_end_time(t_end_years: object) -> float:
 
 
 def _config_digest(config: SimulationConfig) -> str:
-    """A hash of the configuration as run.json keeps it."""
-    text = json.dumps(config.model_dump(mode="json"), sort_keys=True)
+    """A hash of the configuration as run.json keeps it (without torque output,
+    as before ``output.torque_every_years`` existed, so older runs resume exactly)."""
+    dumped = config.model_dump(mode="json")
+    if dumped["output"].get("torque_every_years") is None:
+        del dumped["output"]["torque_every_years"]
+    text = json.dumps(dumped, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -169,8 +174,36 @@ def _family_arrays(family: dict) -> dict:
     }
 
 
-def _engine_particles(snapshot: Snapshot, physics: Physics, kelvin: float) -> tuple[dict, dict]:
-    """Gas (with its thermal variable) and bodies (star first) as the engine takes them."""
+def _fixed_orbit_flags(snapshot: Snapshot, metadata: dict) -> np.ndarray:
+    """Which planets keep a fixed orbit (SPEC §8.11): ``fixed_orbit`` of the
+    disk builder's planet models in the metadata, one per planet particle
+    (none without them)."""
+    count = snapshot.count("planets")
+    models = metadata.get("planets")
+    if not isinstance(models, list):
+        return np.zeros(count, dtype=bool)
+    flags = [isinstance(m, dict) and m.get("fixed_orbit", False) is True for m in models]
+    if len(models) != count:
+        if any(flags):
+            raise ConfigError(
+                f"planets[{flags.index(True)}].fixed_orbit: the snapshot's metadata describes "
+                f"{len(models)} planet(s) but it holds {count} planet particle(s) (expected one "
+                "model per planet to know which orbits are fixed)"
+            )
+        return np.zeros(count, dtype=bool)
+    if any(flags) and count and snapshot.count("star") == 0:
+        raise ConfigError(
+            f"planets[{flags.index(True)}].fixed_orbit: the snapshot has no star "
+            "(expected a star to hold the orbit about)"
+        )
+    return np.array(flags, dtype=bool)
+
+
+def _engine_particles(
+    snapshot: Snapshot, physics: Physics, kelvin: float, fixed_orbit: np.ndarray
+) -> tuple[dict, dict]:
+    """Gas (with its thermal variable) and bodies (star first, with their
+    ``fixed_orbit`` flags) as the engine takes them."""
     gas = _family_arrays(snapshot.gas)
     temperature = np.asarray(snapshot.gas["temperature"], dtype=np.float64)
     if physics.eos.startswith("adiabatic"):
@@ -179,6 +212,8 @@ def _engine_particles(snapshot: Snapshot, physics: Physics, kelvin: float) -> tu
         gas["thermal"] = np.ascontiguousarray(temperature)
     star, planets = _family_arrays(snapshot.star), _family_arrays(snapshot.planets)
     bodies = {name: np.concatenate([star[name], planets[name]]) for name in star}
+    flags = np.concatenate([np.zeros(len(star["id"]), dtype=bool), fixed_orbit])
+    bodies["fixed_orbit"] = flags.astype(np.uint8)
     return gas, bodies
 
 
@@ -305,16 +340,20 @@ class Simulation:
         self._kelvin, self._table_r, self._table_t = _thermal_setup(config.physics, metadata)
         self._has_star = snapshot.count("star") > 0
         self._star_mass = float(snapshot.star["mass"][0]) if self._has_star else 1.0
+        fixed_orbit = _fixed_orbit_flags(snapshot, metadata)
+        self._check_torque_output(snapshot)
         self._initial_metadata = metadata
         self._origin = origin
         self._fingerprint = _fingerprint(snapshot, config)
         self._next_snapshot = 0
         self._next_snapshot_time = float(snapshot.time)
         self._diagnostics_rows = 0
+        self._torque_rows = 0
+        self._next_torque_time = self._first_torque_time(float(snapshot.time))
         self.t_end_years: float | None = None
         if self.directory.holds_run() and not overwrite:
             raise RunDirectoryError(self._already_holds_a_run())
-        gas, bodies = _engine_particles(snapshot, config.physics, self._kelvin)
+        gas, bodies = _engine_particles(snapshot, config.physics, self._kelvin, fixed_orbit)
         try:
             engine = _engine.Engine.create(
                 gas,
@@ -394,6 +433,7 @@ class Simulation:
             # Reading a checkpoint takes about as long as writing one.
             self._checkpoint_s = wallclock.monotonic() - began
             self._truncate_diagnostics()
+            self._truncate_torques()
             self._log_event(
                 f"resumed at t = {self.time_years:.6g} yr (base step {self.base_steps})"
             )
@@ -418,6 +458,8 @@ class Simulation:
             try:
                 with h5py.File(path, "r") as f:
                     attributes = {name: f.attrs[name] for name in CHECKPOINT_ATTRIBUTES}
+                    for name, default in OPTIONAL_CHECKPOINT_ATTRIBUTES.items():
+                        attributes[name] = f.attrs.get(name, default)
                     state = {
                         family: {name: data[()] for name, data in f[family].items()}
                         for family in FAMILIES
@@ -462,9 +504,20 @@ class Simulation:
         self._next_snapshot = int(attributes["next_snapshot"])
         self._next_snapshot_time = float(attributes["next_snapshot_time"])
         self._diagnostics_rows = int(attributes["diagnostics_rows"])
+        self._torque_rows = int(attributes["torque_rows"])
+        next_torque = float(attributes["next_torque_time"])
+        self._next_torque_time = (
+            next_torque if math.isfinite(next_torque) else self._first_torque_time(time)
+        )
+        bodies = state["bodies"]
+        if "fixed_orbit" not in bodies:
+            # A checkpoint from before fixed orbits: every body free.
+            n = len(bodies["id"])
+            bodies = {**bodies, "fixed_orbit": np.zeros(n, dtype=np.uint8)}
+            bodies |= {name: np.zeros(n) for name in ORBIT_ARRAYS}
         self._engine = _engine.Engine.restore(
             state["gas"],
-            state["bodies"],
+            bodies,
             self._has_star,
             self._physics_dict(),
             self._numerics_dict(),
@@ -479,6 +532,7 @@ class Simulation:
         with self.directory.lock():
             self._load_checkpoint(allow_version_change=False)
             self._truncate_diagnostics()
+            self._truncate_torques()
             self._log_event(f"rewound to t = {self.time_years:.6g} yr")
 
     # -- the lock ---------------------------------------------------------------------------
@@ -634,6 +688,8 @@ class Simulation:
             f.attrs["next_snapshot"] = self._next_snapshot
             f.attrs["next_snapshot_time"] = self._next_snapshot_time
             f.attrs["diagnostics_rows"] = self._diagnostics_rows
+            f.attrs["torque_rows"] = self._torque_rows
+            f.attrs["next_torque_time"] = self._next_torque_time
             for family, names in self._engine.array_names().items():
                 group = f.create_group(family)
                 for name in names:
@@ -666,6 +722,111 @@ class Simulation:
     def _truncate_diagnostics(self) -> None:
         """Drops diagnostics rows written after the checkpoint (they will be redone)."""
         self.directory.truncate_diagnostics(self._diagnostics_rows)
+
+    # -- torques during the run (SPEC §8.10) ------------------------------------------------
+
+    def _check_torque_output(self, snapshot: Snapshot) -> None:
+        """Refuses torque output for a snapshot without a star or planets."""
+        every = self.config.output.torque_every_years
+        if every is None:
+            return
+        missing = [f for f in ("star", "planets") if snapshot.count(f) == 0]
+        if missing:
+            raise ConfigError(
+                f"output.torque_every_years = {every!r}: the snapshot has no "
+                f"{' and no '.join(missing)} (expected a star and at least one planet, whose "
+                "torques about the star are written)"
+            )
+
+    def _first_torque_time(self, time: float) -> float:
+        """Code time of the first torque row after ``time`` (infinite when off)."""
+        every = self.config.output.torque_every_years
+        return math.inf if every is None else time + units.years_to_code(every)
+
+    def torque_path(self, planet: int) -> Path:
+        """RUN/analysis/torque_planet{N}.csv: the torques on planet N during the run."""
+        return self.directory.analysis / f"torque_planet{planet}.csv"
+
+    def _write_due_torques(self) -> int:
+        """Appends a row to every planet's torque table if one is due: at the
+        end of the base step nearest to each multiple of ``torque_every_years``
+        (as snapshots are). Returns 0 or 1."""
+        every = self.config.output.torque_every_years
+        if every is None:
+            return 0
+        reach = self._engine.time + 0.5 * units.years_to_code(self.config.numerics.base_step_years)
+        if reach < self._next_torque_time:
+            return 0
+        self._append_torques()
+        while self._next_torque_time <= reach:
+            self._next_torque_time += units.years_to_code(every)
+        return 1
+
+    def _append_torques(self) -> None:
+        """One row per planet: the gas's torques on it now (analysis.torque,
+        as ``planet_torques`` gives them for a snapshot of this moment), from
+        the engine's arrays (no Snapshot built), gas in id order as in a
+        snapshot so that the sums are the same."""
+        from protodisk.analysis.orbit import orbital_elements
+        from protodisk.analysis.torque import gas_torques, split_torques
+        from protodisk.ic.disk import hill_radius
+
+        order = np.argsort(self._engine.array("gas", "id"), kind="stable")
+        gas = {
+            name: self._engine.array("gas", name)[order] for name in ("pos", "mass", "softening")
+        }
+        bodies = {
+            name: self._engine.array("bodies", name) for name in ("pos", "vel", "mass", "softening")
+        }
+        star_pos, star_vel, star_mass = bodies["pos"][0], bodies["vel"][0], bodies["mass"][0]
+        self.directory.analysis.mkdir(parents=True, exist_ok=True)
+        for planet in range(len(bodies["mass"]) - 1):
+            k = planet + 1
+            pos, mass = bodies["pos"][k], float(bodies["mass"][k])
+            distance = float(np.linalg.norm(pos - star_pos))
+            per_particle = gas_torques(
+                gas["pos"],
+                gas["mass"],
+                gas["softening"],
+                pos,
+                mass,
+                bodies["softening"][k],
+                star_pos,
+            )
+            torques = split_torques(
+                per_particle,
+                gas["pos"],
+                pos,
+                star_pos,
+                distance,
+                hill_radius(distance, mass, star_mass),
+            )
+            orbit = orbital_elements(
+                pos - star_pos, bodies["vel"][k] - star_vel, units.G * (star_mass + mass)
+            )
+            row = [
+                self.time_years,
+                torques.total,
+                torques.total_excl_hill,
+                torques.inner,
+                torques.outer,
+                orbit.a_au,
+                units.msun_to_mjup(mass),
+            ]
+            path = self.torque_path(planet)
+            if not path.exists() or path.stat().st_size == 0:
+                atomic.append_line(path, ",".join(TORQUE_COLUMNS))
+            atomic.append_line(path, ",".join(repr(float(v)) for v in row))
+        self._torque_rows += 1
+
+    def _truncate_torques(self) -> None:
+        """Drops torque rows written after the checkpoint (they will be redone)."""
+        for path in sorted(self.directory.analysis.glob("torque_planet*.csv")):
+            lines = atomic.read_lines(path)
+            keep = lines[: 1 + self._torque_rows] if self._torque_rows else []
+            text = "".join(line + "\n" for line in keep)
+            if path.read_text() != text:
+                atomic.write_text(path, text)
 
     def diagnostics(self) -> pd.DataFrame:
         """The diagnostics table of the run so far (one row per base step)."""
@@ -768,6 +929,7 @@ class Simulation:
                         # Stopped during the base step: the engine is back at its start.
                         break
                     self._append_diagnostics(diagnostics)
+                    self._write_due_torques()
                     written += self._write_due_snapshot()
                     bar.update(diagnostics)
                     if stop.is_set():
@@ -827,6 +989,21 @@ CHECKPOINT_ATTRIBUTES = (
     "next_snapshot",
     "next_snapshot_time",
     "diagnostics_rows",
+)
+#: Attributes a checkpoint may lack (written from before they existed), with
+#: what they mean then: no torque rows, the next torque row one interval on.
+OPTIONAL_CHECKPOINT_ATTRIBUTES = {"torque_rows": 0, "next_torque_time": math.nan}
+#: The bodies' fixed orbits in a checkpoint, after their ``fixed_orbit`` flags.
+ORBIT_ARRAYS = ("orbit_radius", "orbit_angular_speed", "orbit_phase", "orbit_epoch")
+#: Columns of RUN/analysis/torque_planet{N}.csv: torques in Msun AU² yr⁻².
+TORQUE_COLUMNS = (
+    "time_years",
+    "torque_total",
+    "torque_total_excl_hill",
+    "torque_inner",
+    "torque_outer",
+    "a_au",
+    "mass_mjup",
 )
 
 #: Diagnostics columns before the rung counts (energies in Msun AU² yr⁻², momenta per yr).

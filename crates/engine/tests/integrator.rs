@@ -110,6 +110,135 @@ fn small_disk(n: usize) -> System {
     System::new(gas, vec![0.0; n], bodies, true, physics, numerics, 0.0).unwrap()
 }
 
+/// `small_disk` with its planet held on a fixed circular orbit (SPEC §8.11).
+fn small_disk_fixed_planet(n: usize) -> System {
+    let s = small_disk(n);
+    System::with_fixed_orbits(
+        s.gas.clone(),
+        vec![0.0; n],
+        Motion::new(
+            s.bodies.id.clone(),
+            s.bodies.mass.clone(),
+            s.bodies.softening.clone(),
+            s.bodies.position.clone(),
+            s.bodies.velocity.clone(),
+        ),
+        true,
+        &[false, true],
+        s.physics.clone(),
+        s.numerics.clone(),
+        0.0,
+    )
+    .unwrap()
+}
+
+/// Distance in the plane and azimuth of the planet about the star.
+fn planet_about_star(system: &System) -> (f64, f64) {
+    let b = &system.bodies;
+    let d: Vec<f64> = (0..3).map(|c| b.position[1][c] - b.position[0][c]).collect();
+    (d[0].hypot(d[1]), d[1].atan2(d[0]))
+}
+
+#[test]
+fn a_fixed_orbit_planet_stays_on_its_circular_orbit_and_resumes_with_the_same_bits() {
+    let mut fixed = small_disk_fixed_planet(2000);
+    let orbit = fixed.fixed_orbits[1].expect("the planet holds a fixed orbit");
+    let (a, phase0) = planet_about_star(&fixed);
+    let omega = ((fixed.bodies.mass[0] + fixed.bodies.mass[1]) / a.powi(3)).sqrt();
+    assert_eq!(orbit.radius, a);
+    assert!((orbit.angular_speed - omega).abs() < 1e-15 * omega);
+    let mut free = small_disk(2000);
+    let mut free_off: f64 = 0.0;
+    let mut saved = None;
+    for step in 0..3 {
+        fixed.advance().unwrap();
+        free.advance().unwrap();
+        let (r, phase) = planet_about_star(&fixed);
+        assert!((r - a).abs() < 1e-12 * a, "step {step}: r = {r}, a = {a}");
+        let expected = phase0 + omega * fixed.time;
+        let turned = (phase - expected + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        assert!(turned.abs() < 1e-10, "step {step}: phase off by {turned:.3e}");
+        // The planet moves with the star's velocity plus the orbit's.
+        let b = &fixed.bodies;
+        let v: Vec<f64> = (0..3).map(|c| b.velocity[1][c] - b.velocity[0][c]).collect();
+        let speed = v[0].hypot(v[1]);
+        assert!((speed - omega * a).abs() < 1e-12 * omega * a && v[2] == 0.0);
+        let (r_free, phase_free) = planet_about_star(&free);
+        let free_turned = (phase_free - expected + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        free_off = free_off.max(((r_free - a) / a).abs()).max(free_turned.abs());
+        if step == 0 {
+            saved = Some((
+                fixed.gas.clone(),
+                fixed.gas_fields.clone(),
+                fixed.bodies.clone(),
+                fixed.fixed_orbits.clone(),
+                fixed.time,
+            ));
+        }
+    }
+    // The free planet leaves the analytic orbit by far more than the tolerances.
+    assert!(free_off > 1e-6, "the free planet stayed within {free_off:.2e} of the orbit");
+    let (gas, fields, bodies, orbits, time) = saved.unwrap();
+    let mut resumed = System::restore(
+        gas,
+        fields,
+        bodies,
+        orbits,
+        true,
+        fixed.physics.clone(),
+        fixed.numerics.clone(),
+        time,
+        1,
+    )
+    .unwrap();
+    resumed.advance().unwrap();
+    resumed.advance().unwrap();
+    same_bits(&fixed, &resumed);
+    assert_eq!(fixed.fixed_orbits, resumed.fixed_orbits);
+}
+
+#[test]
+fn a_fixed_orbit_gives_the_same_bits_on_one_and_two_threads() {
+    let run = || {
+        let mut s = small_disk_fixed_planet(2000);
+        s.advance().unwrap();
+        s
+    };
+    same_bits(&on_threads(1, run), &on_threads(2, run));
+}
+
+#[test]
+fn a_fixed_orbit_is_refused_for_the_star_and_off_the_plane() {
+    let s = small_disk(2000);
+    let make = |fixed: &[bool], lift: f64| {
+        let mut position = s.bodies.position.clone();
+        position[1][2] += lift;
+        System::with_fixed_orbits(
+            s.gas.clone(),
+            vec![0.0; 2000],
+            Motion::new(
+                s.bodies.id.clone(),
+                s.bodies.mass.clone(),
+                s.bodies.softening.clone(),
+                position,
+                s.bodies.velocity.clone(),
+            ),
+            true,
+            fixed,
+            s.physics.clone(),
+            s.numerics.clone(),
+            0.0,
+        )
+    };
+    let message = |r: engine::Result<System>| r.err().expect("refused").to_string();
+    assert!(message(make(&[true, false], 0.0)).contains("is the star"));
+    assert!(message(make(&[false, true], 0.1)).contains("above the star's plane"));
+    assert!(message(make(&[true], 0.0)).contains("1 entries but the bodies are 2"));
+}
+
 fn same_bits(a: &System, b: &System) {
     assert_eq!(a.gas, b.gas);
     assert_eq!(a.gas_fields, b.gas_fields);
@@ -146,7 +275,8 @@ fn a_restored_state_continues_with_the_same_bits() {
         (straight.physics.clone(), straight.numerics.clone(), straight.time);
     straight.advance().unwrap();
     let mut resumed =
-        System::restore(gas, fields, bodies, true, physics, numerics, time, 1).unwrap();
+        System::restore(gas, fields, bodies, vec![None; 2], true, physics, numerics, time, 1)
+            .unwrap();
     resumed.advance().unwrap();
     same_bits(&straight, &resumed);
 }

@@ -2,7 +2,9 @@
 //! numpy, parameters as dicts, one base step per call with the GIL released.
 
 use engine::eos::Cooling;
-use engine::integrator::{Diagnostics, GasFields, Motion, Numerics, Physics, System};
+use engine::integrator::{
+    CircularOrbit, Diagnostics, GasFields, Motion, Numerics, Physics, System,
+};
 use engine::sph::SphParams;
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -108,6 +110,95 @@ fn motion(dict: &Bound<'_, PyDict>, family: &str, full: bool) -> PyResult<Motion
     Ok(m)
 }
 
+/// Refuses a dict with a key outside `known` (a misspelt array would be ignored).
+fn known_keys(dict: &Bound<'_, PyDict>, family: &str, known: &[&str]) -> PyResult<()> {
+    for key in dict.keys() {
+        let key: String = key.extract()?;
+        if !known.contains(&key.as_str()) {
+            return Err(InvalidArgumentError::new_err(format!(
+                "{family}: unknown array {key:?} (expected {})",
+                known.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The bodies' `fixed_orbit` flags (a u8 array of 0 and 1).
+fn fixed_orbit_flags(dict: &Bound<'_, PyDict>) -> PyResult<Vec<bool>> {
+    let array: PyReadonlyArray1<u8> = item(dict, "bodies", "fixed_orbit")?.extract()?;
+    array
+        .as_slice()?
+        .iter()
+        .map(|&flag| match flag {
+            0 => Ok(false),
+            1 => Ok(true),
+            other => Err(InvalidArgumentError::new_err(format!(
+                "bodies: fixed_orbit holds {other} (expected 0 or 1)"
+            ))),
+        })
+        .collect()
+}
+
+/// The bodies' fixed orbits from the arrays `array` gives (`ORBIT_ARRAYS`).
+fn fixed_orbits(dict: &Bound<'_, PyDict>) -> PyResult<Vec<Option<CircularOrbit>>> {
+    let flags = fixed_orbit_flags(dict)?;
+    let columns: Vec<Vec<f64>> = ORBIT_ARRAYS[1..]
+        .iter()
+        .map(|name| values(dict, "bodies", name))
+        .collect::<PyResult<_>>()?;
+    for (name, column) in ORBIT_ARRAYS[1..].iter().zip(&columns) {
+        if column.len() != flags.len() {
+            return Err(InvalidArgumentError::new_err(format!(
+                "bodies: {name} has {} entries but fixed_orbit has {}",
+                column.len(),
+                flags.len()
+            )));
+        }
+    }
+    Ok(flags
+        .iter()
+        .enumerate()
+        .map(|(k, &fixed)| {
+            fixed.then(|| CircularOrbit {
+                radius: columns[0][k],
+                angular_speed: columns[1][k],
+                phase: columns[2][k],
+                epoch: columns[3][k],
+            })
+        })
+        .collect())
+}
+
+/// The fixed orbits as arrays by name (`ORBIT_ARRAYS`; zeros for free bodies).
+fn orbit_array<'py>(
+    py: Python<'py>,
+    orbits: &[Option<CircularOrbit>],
+    name: &str,
+) -> Option<Bound<'py, PyAny>> {
+    let column = |f: fn(&CircularOrbit) -> f64| -> Bound<'py, PyAny> {
+        orbits
+            .iter()
+            .map(|o| o.as_ref().map_or(0.0, f))
+            .collect::<Vec<f64>>()
+            .into_pyarray(py)
+            .into_any()
+    };
+    Some(match name {
+        "fixed_orbit" => orbits
+            .iter()
+            .map(|o| u8::from(o.is_some()))
+            .collect::<Vec<u8>>()
+            .into_pyarray(py)
+            .into_any(),
+        "orbit_radius" => column(|o| o.radius),
+        "orbit_angular_speed" => column(|o| o.angular_speed),
+        "orbit_phase" => column(|o| o.phase),
+        "orbit_epoch" => column(|o| o.epoch),
+        _ => return None,
+    })
+}
+
 fn get<'py, T: FromPyObjectOwned<'py>>(dict: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
     item(dict, "parameters", key)?
         .extract()
@@ -174,6 +265,15 @@ fn numerics(dict: &Bound<'_, PyDict>) -> PyResult<Numerics> {
 /// The arrays every family carries, in the order `state` gives them.
 const MOTION_ARRAYS: [&str; 8] =
     ["id", "mass", "softening", "pos", "vel", "acc", "potential", "rung"];
+
+/// The bodies' fixed orbits (SPEC §8.11) in a checkpoint: the flag (u8),
+/// then radius (AU), angular speed (rad per code time), phase (rad) at the
+/// epoch (code time); `array_names` lists them, `state` does not.
+const ORBIT_ARRAYS: [&str; 5] =
+    ["fixed_orbit", "orbit_radius", "orbit_angular_speed", "orbit_phase", "orbit_epoch"];
+
+/// The arrays `create` takes: each family's initial state.
+const INITIAL_ARRAYS: [&str; 5] = ["id", "mass", "softening", "pos", "vel"];
 
 /// One of a family's `MOTION_ARRAYS` as a numpy array (None for another name).
 fn motion_array<'py>(
@@ -242,7 +342,9 @@ pub struct Engine {
 #[pymethods]
 impl Engine {
     /// A new system from gas and bodies (dicts of arrays: id, mass, softening,
-    /// pos, vel; gas adds thermal): forces and rungs are evaluated now.
+    /// pos, vel; gas adds thermal, bodies add fixed_orbit, a u8 array: 1 holds
+    /// that planet on its circular orbit about the star, SPEC §8.11): forces
+    /// and rungs are evaluated now. A missing or unknown array is refused.
     #[staticmethod]
     #[pyo3(signature = (gas, bodies, has_star, physics, numerics, time, threads=None))]
     #[allow(clippy::too_many_arguments)]
@@ -256,13 +358,18 @@ impl Engine {
         time: f64,
         threads: Option<usize>,
     ) -> PyResult<Engine> {
+        known_keys(gas, "gas", &[&INITIAL_ARRAYS[..], &["thermal"]].concat())?;
+        known_keys(bodies, "bodies", &[&INITIAL_ARRAYS[..], &["fixed_orbit"]].concat())?;
         let (gas_motion, thermal) = (motion(gas, "gas", false)?, values(gas, "gas", "thermal")?);
+        let fixed = fixed_orbit_flags(bodies)?;
         let bodies = motion(bodies, "bodies", false)?;
         let (physics, numerics) = (self::physics(physics)?, self::numerics(numerics)?);
         let system = py
             .detach(|| {
                 with_threads(threads, || {
-                    System::new(gas_motion, thermal, bodies, has_star, physics, numerics, time)
+                    System::with_fixed_orbits(
+                        gas_motion, thermal, bodies, has_star, &fixed, physics, numerics, time,
+                    )
                 })
             })?
             .map_err(to_py_err)?;
@@ -291,6 +398,7 @@ impl Engine {
             motion(gas, "gas", true)?,
             fields,
             motion(bodies, "bodies", true)?,
+            fixed_orbits(bodies)?,
             has_star,
             self::physics(physics)?,
             self::numerics(numerics)?,
@@ -332,7 +440,8 @@ impl Engine {
         diagnostics.map(|d| diagnostics_dict(py, &d)).transpose()
     }
 
-    /// Every array of the state: {"gas": {...}, "bodies": {...}}, gas in storage order.
+    /// Every array of the state: {"gas": {...}, "bodies": {...}}, gas in
+    /// storage order (the bodies' fixed orbits, constant, are in `array`).
     fn state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let gas = motion_dict(py, &self.system.gas)?;
         for (name, column) in self.system.gas_fields.columns_mut() {
@@ -353,7 +462,7 @@ impl Engine {
             .collect();
         let out = PyDict::new(py);
         out.set_item("gas", gas)?;
-        out.set_item("bodies", MOTION_ARRAYS.to_vec())?;
+        out.set_item("bodies", [&MOTION_ARRAYS[..], &ORBIT_ARRAYS[..]].concat())?;
         Ok(out)
     }
 
@@ -376,6 +485,11 @@ impl Engine {
         };
         if let Some(array) = motion_array(py, motion, name)? {
             return Ok(array);
+        }
+        if family == "bodies" {
+            if let Some(array) = orbit_array(py, &self.system.fixed_orbits, name) {
+                return Ok(array);
+            }
         }
         if family == "gas" {
             for (column, values) in self.system.gas_fields.columns_mut() {

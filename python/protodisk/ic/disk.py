@@ -201,13 +201,17 @@ def _planet_state(
 ) -> tuple[float, np.ndarray, np.ndarray, float]:
     """Mass (Msun), position (AU), velocity (code) and softening (AU) of a planet.
 
-    A circular orbit also feels ``disk_acceleration(a)``, the disk's radial pull.
+    A circular orbit also feels ``disk_acceleration(a)``, the disk's radial pull,
+    except a fixed orbit (SPEC §8.11): that one is the two-body circular orbit,
+    Ω = sqrt(G (M_* + M_p)/a³), as the engine holds it, relative to the star.
     """
     mass = units.mjup_to_msun(planet.mass_mjup)
     a, e = planet.semi_major_axis_au, planet.eccentricity
     radius = a * (1.0 - e)  # starts at periapsis
     mu = units.G * (star.mass_msun + mass)
-    if e == 0.0:
+    if planet.fixed_orbit:
+        speed2 = mu / a
+    elif e == 0.0:
         speed2 = mu / a - a * disk_acceleration(a)
     else:
         speed2 = mu * (1.0 + e) / radius
@@ -235,6 +239,7 @@ def with_star_and_planets(
     """Adds planets and the star to gas arrays and makes the total momentum zero.
 
     The star sits at the origin; ids run over gas, then the star, then planets.
+    A fixed-orbit planet moves with the star's velocity plus its orbit's.
     """
     n_gas = len(gas["id"])
     states = [_planet_state(p, star, disk_acceleration) for p in planets]
@@ -248,11 +253,15 @@ def with_star_and_planets(
     momentum = (gas["mass"][:, None] * gas["vel"]).sum(axis=0) + (
         planet_arrays["mass"][:, None] * planet_arrays["vel"]
     ).sum(axis=0)
+    # Zero total momentum with the fixed-orbit planets moving along with the star.
+    fixed = np.array([p.fixed_orbit for p in planets], dtype=bool)
+    star_vel = -momentum / (star.mass_msun + float(planet_arrays["mass"][fixed].sum()))
+    planet_arrays["vel"][fixed] += star_vel
     star_arrays = {
         "id": np.array([n_gas], dtype=np.int64),
         "mass": np.array([star.mass_msun]),
         "pos": np.zeros((1, 3)),
-        "vel": (-momentum / star.mass_msun)[None, :],
+        "vel": star_vel[None, :],
         "softening": np.array([star.softening_au]),
     }
     return Snapshot(gas=gas, star=star_arrays, planets=planet_arrays, metadata=metadata)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 #: Every parameter model: unknown keys refused, values never coerced from
 #: another type (a string where a number belongs), no NaN or infinity.
@@ -32,6 +32,24 @@ class Planet(_Model):
         None, gt=0, description="softening, AU; default r_H/5 at the initial orbit"
     )
     allow_outside_disk: bool = Field(False, description="accept an orbit outside R_in..R_out")
+    fixed_orbit: bool = Field(
+        False,
+        description="hold the planet on its initial circular orbit about the star: it feels "
+        "no force, its orbit never changes, it still pulls the gas and the star (SPEC §8.11)",
+    )
+
+    @field_validator("fixed_orbit")
+    @classmethod
+    def _fixed_orbits_are_circular(cls, fixed: bool, info: ValidationInfo) -> bool:
+        if fixed:
+            for name in ("eccentricity", "inclination_deg"):
+                value = info.data.get(name, 0.0)
+                if value != 0.0:
+                    raise ValueError(
+                        f"a fixed orbit is circular and in the disk midplane, but {name} = "
+                        f"{value} (expected 0 with fixed_orbit = true)"
+                    )
+        return fixed
 
 
 class Disk(_Model):

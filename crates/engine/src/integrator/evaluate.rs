@@ -334,7 +334,7 @@ impl System {
         fitted: bool,
     ) -> Result<()> {
         let body_positions: Vec<[f64; 3]> =
-            (0..self.bodies.len()).map(|k| self.bodies.position_at(k, t)).collect();
+            (0..self.bodies.len()).map(|k| self.body_position_at(k, t)).collect();
         if !gas.is_empty() {
             let start = Instant::now();
             self.marks.mark(&self.tree, gas);

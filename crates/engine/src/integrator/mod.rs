@@ -21,6 +21,13 @@
 //! summation, outside the tree; pairs with the star are softened with the
 //! star's own length (SPEC §3). Gas–gas gravity goes through the tree.
 //!
+//! A planet may be held on a fixed circular orbit about the star (SPEC
+//! §8.11): it pulls the gas and the star as any body does, and its
+//! acceleration is evaluated (it sets its rung) but never applied: wherever
+//! its position is read (force evaluations, the ends of its steps) it is the
+//! star's position at that time plus the orbit's, and where it would be
+//! kicked its velocity is set to the star's plus the orbit's.
+//!
 //! Every per-particle quantity is gathered in a fixed order and every update
 //! of shared bookkeeping is sequential, so results do not depend on the
 //! number of threads, and a run resumed from the state between two base
@@ -33,7 +40,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-pub use state::{GasFields, Motion};
+pub use state::{CircularOrbit, GasFields, Motion};
 
 use crate::ensure_argument;
 use crate::eos::{Cooling, Eos};
@@ -191,6 +198,8 @@ pub struct System {
     /// The star (first, when `has_star`) and the planets.
     pub bodies: Motion,
     pub has_star: bool,
+    /// One entry per body: the circular orbit a fixed-orbit planet is held on.
+    pub fixed_orbits: Vec<Option<CircularOrbit>>,
     /// Simulated time (code units) and base steps done.
     pub time: f64,
     pub base_steps: u64,
@@ -220,9 +229,30 @@ impl System {
         numerics: Numerics,
         time: f64,
     ) -> Result<System> {
+        let free = vec![false; bodies.len()];
+        System::with_fixed_orbits(gas, thermal, bodies, has_star, &free, physics, numerics, time)
+    }
+
+    /// As `new`, with the bodies whose `fixed_orbit` entry is true held on
+    /// the circular orbit about the star through their position at `time`
+    /// (SPEC §8.11): radius a = their distance from the star in its plane,
+    /// Ω = sqrt(G (M_* + M_p)/a³) in the sense of their motion about the
+    /// star. Their velocity is set to the star's plus the orbit's now.
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_fixed_orbits(
+        gas: Motion,
+        thermal: Vec<f64>,
+        bodies: Motion,
+        has_star: bool,
+        fixed_orbit: &[bool],
+        physics: Physics,
+        numerics: Numerics,
+        time: f64,
+    ) -> Result<System> {
         let gas_fields = GasFields::new(thermal);
         let mut system =
             System::assemble(gas, gas_fields, bodies, has_star, physics, numerics, time, 0)?;
+        system.fix_orbits(fixed_orbit)?;
         let all_gas: Vec<u32> = (0..system.gas.len() as u32).collect();
         let all_bodies: Vec<usize> = (0..system.bodies.len()).collect();
         system.rebuild(0.0);
@@ -239,6 +269,7 @@ impl System {
         gas: Motion,
         gas_fields: GasFields,
         bodies: Motion,
+        fixed_orbits: Vec<Option<CircularOrbit>>,
         has_star: bool,
         physics: Physics,
         numerics: Numerics,
@@ -248,6 +279,20 @@ impl System {
         let mut system = System::assemble(
             gas, gas_fields, bodies, has_star, physics, numerics, time, base_steps,
         )?;
+        let n = system.bodies.len();
+        ensure_argument!(
+            fixed_orbits.len() == n,
+            "fixed_orbit",
+            "{} entries but the bodies are {n}",
+            fixed_orbits.len()
+        );
+        for (k, orbit) in fixed_orbits.iter().enumerate() {
+            if let Some(orbit) = orbit {
+                system.check_fixable(k)?;
+                orbit.check(system.bodies.id[k])?;
+            }
+        }
+        system.fixed_orbits = fixed_orbits;
         ensure_argument!(
             system
                 .gas
@@ -323,6 +368,7 @@ impl System {
             family.reference_time = vec![0.0; family.len()];
             family.kick_time = vec![0.0; family.len()];
         }
+        let bodies_len = bodies.len();
         let empty = Tree::build(PointMasses { position: &[], mass: &[], softening: &[] }, 1);
         let drift = Drift::fit(&empty, &[], 0.0);
         let marks = ActiveMarks::new(&empty);
@@ -334,6 +380,7 @@ impl System {
             gas_fields,
             bodies,
             has_star,
+            fixed_orbits: vec![None; bodies_len],
             time,
             base_steps,
             profile: Profile::default(),
@@ -347,6 +394,54 @@ impl System {
             neighbours: PartedLists::default(),
             prediction: evaluate::Prediction::default(),
         })
+    }
+
+    /// Refuses a fixed orbit for body `k` unless it is a planet of a system with a star.
+    fn check_fixable(&self, k: usize) -> Result<()> {
+        ensure_argument!(
+            self.has_star,
+            "fixed_orbit",
+            "body {} cannot keep a fixed orbit without a star (expected has_star)",
+            self.bodies.id[k]
+        );
+        ensure_argument!(
+            k != 0,
+            "fixed_orbit",
+            "body {} is the star (expected only planets on fixed orbits)",
+            self.bodies.id[k]
+        );
+        Ok(())
+    }
+
+    /// Holds the bodies flagged in `fixed_orbit` on their circular orbits
+    /// through their present state (see `with_fixed_orbits`).
+    fn fix_orbits(&mut self, fixed_orbit: &[bool]) -> Result<()> {
+        let n = self.bodies.len();
+        ensure_argument!(
+            fixed_orbit.len() == n,
+            "fixed_orbit",
+            "{} entries but the bodies are {n}",
+            fixed_orbit.len()
+        );
+        for k in (0..n).filter(|&k| fixed_orbit[k]) {
+            self.check_fixable(k)?;
+            let b = &self.bodies;
+            let (x, v) = (b.position[k], b.velocity[k]);
+            let (xs, vs) = (b.position[0], b.velocity[0]);
+            let orbit = CircularOrbit::through(
+                b.id[k],
+                [x[0] - xs[0], x[1] - xs[1], x[2] - xs[2]],
+                [v[0] - vs[0], v[1] - vs[1], v[2] - vs[2]],
+                b.mass[0],
+                b.mass[k],
+                self.time,
+            )?;
+            let (dx, dv) = orbit.relative_state(self.time);
+            self.bodies.position[k] = [xs[0] + dx[0], xs[1] + dx[1], xs[2] + dx[2]];
+            self.bodies.velocity[k] = [vs[0] + dv[0], vs[1] + dv[1], vs[2] + dv[2]];
+            self.fixed_orbits[k] = Some(orbit);
+        }
+        Ok(())
     }
 
     /// Keeps a log of every rung change from now on (for tests and inspection).
@@ -525,6 +620,19 @@ impl System {
         }
     }
 
+    /// Position of body `k` at `t` of the base step: a fixed-orbit body's
+    /// is the star's plus its orbit's, every other body's its drift.
+    pub(super) fn body_position_at(&self, k: usize, t: f64) -> [f64; 3] {
+        match &self.fixed_orbits[k] {
+            Some(orbit) => {
+                let star = self.star_position(t);
+                let (dx, _) = orbit.relative_state(self.time + t);
+                [star[0] + dx[0], star[1] + dx[1], star[2] + dx[2]]
+            }
+            None => self.bodies.position_at(k, t),
+        }
+    }
+
     /// Kicks by half of each particle's step: velocities, and the internal
     /// energy of adiabatic gas (with cooling and the cap). Returns the
     /// velocity change of each gas particle, in the order given.
@@ -567,6 +675,9 @@ impl System {
             }
         }
         for &k in bodies {
+            if self.fixed_orbits[k].is_some() {
+                continue;
+            }
             let half = 0.5 * rung_step(base, self.bodies.rung[k]);
             let a = self.bodies.acceleration[k];
             let v = &mut self.bodies.velocity[k];
@@ -574,6 +685,16 @@ impl System {
             v[1] += a[1] * half;
             if !two_d {
                 v[2] += a[2] * half;
+            }
+        }
+        // Fixed orbits after the star's kick: the star's velocity plus the
+        // orbit's (at a closing kick, where the star is synchronised with
+        // them, their velocity at t).
+        for &k in bodies {
+            if let Some(orbit) = &self.fixed_orbits[k] {
+                let vs = self.bodies.velocity[0];
+                let (_, dv) = orbit.relative_state(self.time + t);
+                self.bodies.velocity[k] = [vs[0] + dv[0], vs[1] + dv[1], vs[2] + dv[2]];
             }
         }
         kicks
@@ -614,8 +735,9 @@ impl System {
             self.gas.position[s] = self.gas.position_at(s, t);
             self.gas.reference_time[s] = t;
         }
+        // In order: the star (first) is at t before the fixed orbits are placed about it.
         for &k in bodies {
-            self.bodies.position[k] = self.bodies.position_at(k, t);
+            self.bodies.position[k] = self.body_position_at(k, t);
             self.bodies.reference_time[k] = t;
         }
         let kicks = self.kick(t, gas, bodies);
@@ -761,7 +883,7 @@ impl System {
             ));
         }
         for &k in bodies {
-            let quantity = if !finite(self.bodies.position_at(k, t)) {
+            let quantity = if !finite(self.body_position_at(k, t)) {
                 "position"
             } else if !finite(self.bodies.velocity[k]) {
                 "velocity"

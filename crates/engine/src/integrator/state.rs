@@ -211,3 +211,84 @@ impl GasFields {
         }
     }
 }
+
+/// A body held on a circular orbit about the star (SPEC §8.11): it feels no
+/// force, and at every time its position and velocity relative to the
+/// star's are those of this orbit, in the plane z = z_* through the star.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CircularOrbit {
+    /// Radius a (AU).
+    pub radius: f64,
+    /// Angular speed Ω = ±sqrt(G (M_* + M_p)/a³) (radians per code time;
+    /// positive for motion counter-clockwise about +z).
+    pub angular_speed: f64,
+    /// Azimuth about the star (radians) at the simulated time `epoch` (code units).
+    pub phase: f64,
+    pub epoch: f64,
+}
+
+impl CircularOrbit {
+    /// The orbit through `relative` (position relative to the star, AU) in
+    /// the sense of `relative_velocity`, for the masses of star and body.
+    /// Errors name the body (`id`) and what is not a circular orbit in the plane.
+    pub fn through(
+        id: i64,
+        relative: [f64; 3],
+        relative_velocity: [f64; 3],
+        star_mass: f64,
+        body_mass: f64,
+        epoch: f64,
+    ) -> Result<CircularOrbit> {
+        let radius = relative[0].hypot(relative[1]);
+        ensure_argument!(
+            radius.is_finite() && radius > 0.0,
+            "fixed_orbit",
+            "body {id} is {radius} AU from the star in its plane (expected > 0)"
+        );
+        let in_plane = relative[2].abs() <= 1e-9 * radius;
+        ensure_argument!(
+            in_plane,
+            "fixed_orbit",
+            "body {id} is {} AU above the star's plane (expected 0: a fixed orbit is circular \
+             in the plane z = z_star)",
+            relative[2]
+        );
+        let spin = relative[0] * relative_velocity[1] - relative[1] * relative_velocity[0];
+        ensure_argument!(
+            spin.is_finite() && spin != 0.0,
+            "fixed_orbit",
+            "body {id} has no angular momentum about the star (expected a sense of rotation)"
+        );
+        let speed = ((star_mass + body_mass) / (radius * radius * radius)).sqrt();
+        Ok(CircularOrbit {
+            radius,
+            angular_speed: if spin > 0.0 { speed } else { -speed },
+            phase: relative[1].atan2(relative[0]),
+            epoch,
+        })
+    }
+
+    /// Checks a stored orbit (from a checkpoint); `id` names the body.
+    pub fn check(&self, id: i64) -> Result<()> {
+        let values = [self.radius, self.angular_speed, self.phase, self.epoch];
+        ensure_argument!(
+            values.iter().all(|v| v.is_finite()) && self.radius > 0.0 && self.angular_speed != 0.0,
+            "fixed_orbit",
+            "body {id} has orbit radius {}, angular speed {}, phase {}, epoch {} (expected \
+             finite, radius > 0, angular speed != 0)",
+            self.radius,
+            self.angular_speed,
+            self.phase,
+            self.epoch
+        );
+        Ok(())
+    }
+
+    /// Position and velocity relative to the star at simulated time `time` (code units).
+    #[inline]
+    pub fn relative_state(&self, time: f64) -> ([f64; 3], [f64; 3]) {
+        let (sin, cos) = (self.phase + self.angular_speed * (time - self.epoch)).sin_cos();
+        let (a, speed) = (self.radius, self.radius * self.angular_speed);
+        ([a * cos, a * sin, 0.0], [-speed * sin, speed * cos, 0.0])
+    }
+}
