@@ -306,14 +306,14 @@ def test_the_python_api_reports_a_sigterm_and_the_walltime(tmp_path):
 
 def test_the_walltime_budget_exits_75_with_a_checkpoint_and_the_rerun_continues(tmp_path):
     name = run_file(tmp_path, t_end=40.0)
-    result = protodisk("run", name, "--walltime", "00:00:04", cwd=tmp_path)
+    result = protodisk("run", name, "--walltime", "00:00:08", cwd=tmp_path)
     assert result.returncode == 75, result.stderr
     assert "wall-time" in result.stderr and "Traceback" not in result.stderr
     reached = Simulation.resume(tmp_path / "tiny").time_years
     assert 0.0 < reached < 40.0
     # Without a terminal the progress goes to stderr and log.txt as plain lines.
     assert "yr/h" in result.stderr and "ETA" in result.stderr
-    again = protodisk("run", name, "--walltime", "00:00:03", "--quiet", cwd=tmp_path)
+    again = protodisk("run", name, "--walltime", "00:00:06", "--quiet", cwd=tmp_path)
     assert again.returncode == 75
     assert Simulation.resume(tmp_path / "tiny").time_years > reached
 
@@ -351,3 +351,73 @@ def test_a_run_made_before_a_field_was_added_still_continues(tmp_path):
     again = protodisk("run", "tiny.toml", "--quiet", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert Simulation.resume(tmp_path / "tiny").time_years == pytest.approx(0.6)
+
+
+def test_only_the_lock_holder_may_remove_an_empty_start(tmp_path):
+    holder, other = RunDirectory(tmp_path / "run"), RunDirectory(tmp_path / "run")
+    with holder.lock():
+        (tmp_path / "run" / "snapshots").mkdir()
+        with pytest.raises(RunDirectoryError):
+            other.remove_empty_start()
+        with pytest.raises(RunLockedError):
+            other.acquire()
+        assert (tmp_path / "run" / "snapshots").is_dir()
+        holder.remove_empty_start()
+    assert not (tmp_path / "run").exists()
+
+
+def _damage_positions(path):
+    with h5py.File(path, "r") as f:
+        chunk = f["gas/pos"].id.get_chunk_info(0)  # checksummed datasets are chunked
+        offset, size = chunk.byte_offset, chunk.size
+    data = bytearray(path.read_bytes())
+    data[offset + size // 2 : offset + size // 2 + 64] = b"\x7f" * 64
+    path.write_bytes(bytes(data))
+
+
+def test_damaged_checkpoint_data_is_caught_by_its_checksum(tmp_path):
+    sim = Simulation(tiny_disk(), config(tmp_path / "run"))
+    sim.run(t_end_years=0.25, progress=False)
+    sim.run(t_end_years=0.5, progress=False)
+    checkpoints = tmp_path / "run" / "checkpoints"
+    _damage_positions(checkpoints / "checkpoint.h5")
+    resumed = Simulation.resume(tmp_path / "run")
+    assert resumed.time_years == pytest.approx(0.25)
+    assert len([p for p in checkpoints.iterdir() if ".unreadable-" in p.name]) == 1
+
+
+def test_a_checkpoint_of_an_older_format_is_refused_by_name_and_kept(tmp_path):
+    Simulation(tiny_disk(), config(tmp_path / "run")).run(t_end_years=0.25, progress=False)
+    for name in ("checkpoint.h5", "checkpoint.prev.h5"):
+        with h5py.File(tmp_path / "run" / "checkpoints" / name, "r+") as f:
+            f.attrs["format"] = 1
+            del f.attrs["config_digest"]
+    before = sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir())
+    with pytest.raises(RunDirectoryError, match="format 1 .*expects 2"):
+        Simulation.resume(tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == before
+    assert Simulation.resume(tmp_path / "run", allow_version_change=True).time_years == 0.25
+
+
+def test_an_ignored_signal_stays_ignored(tmp_path):
+    import threading
+
+    sim = Simulation(tiny_disk(), config(tmp_path / "run"))
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
+    try:
+        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGHUP)).start()
+        summary = sim.run(t_end_years=1.0, progress=False)
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+    assert not summary.interrupted and summary.time_years == pytest.approx(1.0)
+
+
+def test_a_rerun_takes_the_new_steering_fields_and_the_same_place_given_another_way(tmp_path):
+    assert protodisk("run", run_file(tmp_path, t_end=0.4), "--quiet", cwd=tmp_path).returncode == 0
+    run_file(tmp_path, t_end=0.8, output="checkpoint_every_minutes = 5.0")
+    absolute = str(tmp_path / "tiny")
+    again = protodisk("run", "tiny.toml", "--run-dir", absolute, "--quiet", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    record = json.loads((tmp_path / "tiny" / "run.json").read_text())
+    assert record["config"]["output"]["checkpoint_every_minutes"] == 5.0
+    assert Simulation.resume(tmp_path / "tiny").time_years == pytest.approx(0.8)

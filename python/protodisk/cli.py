@@ -6,6 +6,7 @@ import argparse
 import logging
 import signal
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -158,21 +159,28 @@ def _walltime_seconds(text: str | None) -> float | None:
 
 def _resume(args: argparse.Namespace) -> int:
     from protodisk import Simulation
-    from protodisk.errors import UsageError
+    from protodisk.errors import RunDirectoryError, UsageError
+    from protodisk.run_directory import RunDirectory
     from protodisk.simulation import check_end_time, check_threads
 
     check_threads(args.threads)
     walltime_s = _walltime_seconds(args.walltime)
     if args.t_end_years is not None:
         check_end_time(args.t_end_years)
-    simulation = Simulation.resume(
-        args.run, threads=args.threads, allow_version_change=args.allow_version_change
-    )
-    simulation.hold_lock()
-    with simulation:
-        t_end = args.t_end_years if args.t_end_years is not None else simulation.t_end_years
+    directory = RunDirectory(args.run)
+    if not directory.holds_run():
+        raise RunDirectoryError(f"{args.run}: no run to resume (expected run.json)")
+    with directory.lock():  # held from the resume on, so no other process slips in
+        t_end = args.t_end_years
         if t_end is None:
-            raise UsageError(f"{args.run}: the run has no end time yet; give --t-end-years")
+            t_end = directory.read_record().get("t_end_years")
+            if t_end is None:
+                raise UsageError(f"{args.run}: the run has no end time yet; give --t-end-years")
+        simulation = Simulation.resume(
+            directory, threads=args.threads, allow_version_change=args.allow_version_change
+        )
+        simulation.hold_lock()
+    with simulation:
         if simulation.time_years >= t_end - 1e-9:
             return _report_finished(simulation)
         if not args.quiet:
@@ -193,6 +201,12 @@ def _report_finished(simulation: Simulation) -> int:
         f"({simulation.base_steps} base steps); nothing to do."
     )
     summary = simulation.directory.analysis / "summary.json"
+    if not summary.is_file():  # the analysis after the run was cut short: make it now
+        snapshots = list(simulation.directory.snapshots.glob("*.h5"))
+        if simulation.snapshot().count("planets") and len(snapshots) >= 3:
+            from protodisk.analysis.report import analyze_run
+
+            analyze_run(simulation.run_dir)
     if summary.is_file():
         try:
             print(RunReport(json.loads(summary.read_text()), summary.parent).sentence())
@@ -222,9 +236,30 @@ def _advance(
             f"{stops_at:.4g} yr",
             file=sys.stderr,
         )
-    summary = simulation.run(t_end_years, progress=not quiet, walltime_s=walltime_s)
+    from protodisk.errors import RunFailedError
+    from protodisk.simulation import parse_walltime
+
+    budget = walltime_s
+    if budget is None and simulation.config.output.walltime is not None:
+        budget = parse_walltime(simulation.config.output.walltime)
+    if budget is not None:
+        # The budget counts from the start of the job (this process), not of the loop.
+        budget -= time.monotonic() - _STARTED
+        if budget <= 0:
+            raise RunFailedError(
+                "the wall-time budget was spent before the run's loop began (building the "
+                "disk, reading the checkpoint): give a longer --walltime"
+            )
+    summary = simulation.run(t_end_years, progress=not quiet, walltime_s=budget)
     run_dir = simulation.run_dir
     if summary.interrupted:
+        if summary.walltime_reached and summary.simulated_years == 0:
+            # Exit 75 would have a job script resubmit it forever without progress.
+            raise RunFailedError(
+                f"the wall-time budget left ({budget:.0f} s) is shorter than one base step "
+                f"and a checkpoint at {summary.time_years:.4g} yr: give a longer --walltime "
+                "(nothing was lost: the checkpoint is as it was)"
+            )
         if summary.walltime_reached:
             why, status = "the wall-time budget is nearly spent", WALLTIME_REACHED
         else:
@@ -611,6 +646,10 @@ def _raise_stopped(signum: int, frame: object) -> None:
 INPUT_OS_ERRORS = (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError)
 
 
+#: When this process began (the wall-time budget counts from it).
+_STARTED = time.monotonic()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status: 0 done, 1 a failure during the work,
     2 invalid input (usage, run file, input file, run directory), 75 the
@@ -625,7 +664,11 @@ def main(argv: list[str] | None = None) -> int:
 
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        previous = {n: signal.signal(n, _raise_stopped) for n in OTHER_STOP_SIGNALS}
+        previous = {
+            n: signal.signal(n, _raise_stopped)
+            for n in OTHER_STOP_SIGNALS
+            if signal.getsignal(n) is not signal.SIG_IGN  # nohup's SIGHUP stays ignored
+        }
     try:
         return _act(args)
     finally:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from protodisk.errors import ConfigError
 from protodisk.ic.models import STRICT, Disk, Planet, Star
@@ -116,6 +116,14 @@ class Output(_Section):
         pattern=r"^[0-9]+:[0-5][0-9]:[0-5][0-9]$",
         description="wall-time budget HH:MM:SS: checkpoint and exit 75 before it is spent",
     )
+
+    @field_validator("walltime")
+    @classmethod
+    def _a_budget(cls, walltime: str | None) -> str | None:
+        if walltime is not None and all(int(part) == 0 for part in walltime.split(":")):
+            raise ValueError("expected a budget > 0 (HH:MM:SS)")
+        return walltime
+
     progress_every_seconds: float = Field(
         60.0, gt=0, description="interval of the plain progress lines without a terminal, s"
     )

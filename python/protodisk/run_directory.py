@@ -150,15 +150,7 @@ class RunDirectory:
         if self._lock_depth:
             self._lock_depth += 1
             return
-        self.path.mkdir(parents=True, exist_ok=True)
-        handle = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as error:
-            os.close(handle)
-            if error.errno not in (errno.EWOULDBLOCK, errno.EACCES):
-                raise
-            raise RunLockedError(self._locked_message()) from None
+        handle = self._locked_handle()
         previous = self.holder()
         if previous.get("pid") and previous.get("host") == socket.gethostname():
             if not _process_alive(int(previous["pid"])):
@@ -175,6 +167,27 @@ class RunDirectory:
         os.ftruncate(handle, 0)
         os.pwrite(handle, json.dumps(record).encode(), 0)
         self._lock_handle, self._lock_depth = handle, 1
+
+    def _locked_handle(self) -> int:
+        """An open handle of .lock holding its flock, or RunLockedError."""
+        for _ in range(10):
+            self.path.mkdir(parents=True, exist_ok=True)
+            handle = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as error:
+                os.close(handle)
+                if error.errno not in (errno.EWOULDBLOCK, errno.EACCES):
+                    raise
+                raise RunLockedError(self._locked_message()) from None
+            try:
+                current = os.stat(self.lock_path).st_ino
+            except FileNotFoundError:
+                current = None
+            if current == os.fstat(handle).st_ino:
+                return handle
+            os.close(handle)  # the file was removed while we locked it: lock the new one
+        raise RunLockedError(self._locked_message())
 
     def release(self) -> None:
         """Gives the lock back (when the outermost holder of this object ends)."""
@@ -297,7 +310,7 @@ class RunDirectory:
             try:
                 with h5py.File(path, "r") as f:
                     return float(f.attrs["time_years"])
-            except (OSError, KeyError, ValueError):
+            except Exception:  # noqa: BLE001 - h5py reports damage as many types
                 continue
         return None
 
@@ -312,6 +325,22 @@ class RunDirectory:
         reached = self.newest_checkpoint_time()
         return end is not None and reached is not None and reached >= end - 1e-9
 
+    def remove_empty_start(self) -> None:
+        """Removes what a start cut short made in a directory it created (it holds
+        no run): the layout's files, the lock file, the directory if then empty.
+        Needs the lock (a process refused by the lock never gets here)."""
+        if not self.locked or self.holds_run():
+            raise RunDirectoryError(f"{self.path}: not an empty start to remove")
+        for name in LAYOUT_FILES:
+            (self.path / name).unlink(missing_ok=True)
+        for name in LAYOUT_FOLDERS:
+            shutil.rmtree(self.path / name, ignore_errors=True)
+        # Unlinked while locked: a process that opened it meanwhile finds on
+        # locking that it holds a file no longer there, and tries again.
+        self.lock_path.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            self.path.rmdir()
+
     # -- overwrite --------------------------------------------------------------------------
 
     def discard(self) -> None:
@@ -320,10 +349,11 @@ class RunDirectory:
         if not self.locked:
             raise RunDirectoryError(f"{self.path}: discarding a run needs its lock")
         log.warning("%s: discarding the run there (overwrite)", self.path)
-        for name in LAYOUT_FOLDERS:
-            shutil.rmtree(self.path / name, ignore_errors=True)
+        # run.json first: a discard cut short leaves no half run that looks whole.
         for name in LAYOUT_FILES:
             (self.path / name).unlink(missing_ok=True)
+        for name in LAYOUT_FOLDERS:
+            shutil.rmtree(self.path / name, ignore_errors=True)
 
 
 #: Run-file fields that only steer the job: they may change between a run and its rerun.
@@ -333,6 +363,11 @@ STEERING_FIELDS = (
     "output.walltime",
     "output.progress_every_seconds",
 )
+
+
+#: Where the run is, not what it is: the same run file given its directory
+#: another way (an absolute path, --run-dir) is the same run.
+PLACE = ("output.run_dir",)
 
 
 def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
@@ -370,7 +405,7 @@ def changed_fields(before: dict, after: dict) -> list[str]:
         f"{name}: {old.get(name, '(absent)')!r} → {new.get(name, '(absent)')!r}"
         for name in names
         if old.get(name, "(absent)") != new.get(name, "(absent)")
-        and not any(name == s or name.startswith(s + ".") for s in STEERING_FIELDS)
+        and not any(name == s or name.startswith(s + ".") for s in (*STEERING_FIELDS, *PLACE))
     ]
 
 
@@ -402,25 +437,21 @@ def start_or_resume(
     directory = RunDirectory(run.output.run_dir)
     origin = {"run_file": run.model_dump(mode="json"), "initial_file_sha256": initial_digest}
     created = not directory.path.exists()
-    try:
-        with directory.lock():
+    with directory.lock():
+        try:
             simulation, status = _start_or_resume(
                 directory, run, origin, threads, overwrite, allow_version_change, initial
             )
-            if status == "started" and run_file_text is not None:
-                directory.write_run_file_copy(run_file_text)
-            simulation.hold_lock()
-            return simulation, status
-    except BaseException:
-        if created and not directory.holds_run():
-            # Nothing of a run was made: leave no directory behind to block the next try.
-            for name in (".lock", *LAYOUT_FILES):
-                (directory.path / name).unlink(missing_ok=True)
-            for name in LAYOUT_FOLDERS:
-                shutil.rmtree(directory.path / name, ignore_errors=True)
-            with contextlib.suppress(OSError):
-                directory.path.rmdir()
-        raise
+        except BaseException:
+            if created and not directory.holds_run():
+                # Nothing of a run was made here: leave no directory behind (the lock
+                # still held, so no other process can be writing into it).
+                directory.remove_empty_start()
+            raise
+        if run_file_text is not None and not directory.run_file_copy.exists():
+            directory.write_run_file_copy(run_file_text)
+        simulation.hold_lock()
+        return simulation, status
 
 
 def _start_or_resume(
@@ -455,6 +486,7 @@ def _start_or_resume(
         simulation = Simulation.resume(
             directory, threads=threads, allow_version_change=allow_version_change
         )
+        simulation.steer(run.output)
         reached = simulation.time_years >= run.t_end_years - 1e-9
         return simulation, "finished" if reached else "resumed"
     if initial is None:

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from protodisk import _engine, atomic, units
-from protodisk.config import Physics, SimulationConfig
+from protodisk.config import Output, Physics, SimulationConfig
 from protodisk.errors import (
     ConfigError,
     FormatLimitError,
@@ -144,12 +144,15 @@ def check_end_time(t_end_years: object) -> float:
     return float(t_end_years)
 
 
+#: Output fields that only steer the job: a rerun may change them (not in the digest).
+JOB_STEERING_OUTPUT = ("checkpoint_every_minutes", "walltime", "progress_every_seconds")
+
+
 def _config_digest(config: SimulationConfig) -> str:
-    """A hash of the configuration as run.json keeps it (without torque output,
-    as before ``output.torque_every_years`` existed, so older runs resume exactly)."""
+    """A hash of the configuration as run.json keeps it, the job-steering fields aside."""
     dumped = config.model_dump(mode="json")
-    if dumped["output"].get("torque_every_years") is None:
-        del dumped["output"]["torque_every_years"]
+    for name in JOB_STEERING_OUTPUT:
+        del dumped["output"][name]
     text = json.dumps(dumped, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -287,7 +290,12 @@ def _stop_signals(stop: _Stop) -> Iterator[None]:
             stop.signal = signum
         stop.flag.set()
 
-    previous = {number: signal.signal(number, handler) for number in STOP_SIGNALS}
+    # A signal the user ignores (nohup's SIGHUP) stays ignored.
+    previous = {
+        number: signal.signal(number, handler)
+        for number in STOP_SIGNALS
+        if signal.getsignal(number) is not signal.SIG_IGN
+    }
     try:
         yield
     finally:
@@ -295,7 +303,8 @@ def _stop_signals(stop: _Stop) -> Iterator[None]:
             signal.signal(number, old)
 
 
-def _parse_walltime(text: str) -> float:
+def parse_walltime(text: str) -> float:
+    """Seconds of an ``HH:MM:SS`` wall-time budget."""
     hours, minutes, seconds = (float(part) for part in text.split(":"))
     return 3600.0 * hours + 60.0 * minutes + seconds
 
@@ -372,6 +381,9 @@ class Simulation:
                 if not overwrite:
                     raise RunDirectoryError(self._already_holds_a_run())
                 self.directory.discard()
+            # Tables left by a start or a discard cut short belong to no run: start them anew.
+            self._truncate_diagnostics()
+            self._truncate_torques()
             self._write_due_snapshot()
             self.checkpoint()
             # run.json last: a directory without it holds no run (a start cut short).
@@ -457,21 +469,13 @@ class Simulation:
         for path in self.directory.checkpoint_candidates():
             try:
                 with h5py.File(path, "r") as f:
-                    attributes = {name: f.attrs[name] for name in CHECKPOINT_ATTRIBUTES}
-                    for name, default in OPTIONAL_CHECKPOINT_ATTRIBUTES.items():
-                        attributes[name] = f.attrs.get(name, default)
-                    state = {
-                        family: {name: data[()] for name, data in f[family].items()}
-                        for family in FAMILIES
-                    }
-            except (OSError, KeyError, ValueError) as error:
-                self.directory.set_aside(path, str(error))
+                    found = {name: f.attrs.get(name) for name in expected}
+            except Exception as error:  # noqa: BLE001 - h5py reports damage as many types
+                self.directory.set_aside(path, f"{type(error).__name__}: {error}")
                 continue
             found = {
-                "format": int(attributes["format"]),
-                "code_version": str(attributes["code_version"]),
-                "fingerprint": str(attributes["fingerprint"]),
-                "config_digest": str(attributes["config_digest"]),
+                name: None if value is None else type(expected[name])(value)
+                for name, value in found.items()
             }
             differ = [
                 f"{name} {found[name]!r} (this run expects {expected[name]!r})"
@@ -487,6 +491,18 @@ class Simulation:
                         else ""
                     )
                 )
+            try:
+                with h5py.File(path, "r") as f:
+                    attributes = {name: f.attrs[name] for name in CHECKPOINT_ATTRIBUTES}
+                    for name, default in OPTIONAL_CHECKPOINT_ATTRIBUTES.items():
+                        attributes[name] = f.attrs.get(name, default)
+                    state = {
+                        family: {name: data[()] for name, data in f[family].items()}
+                        for family in FAMILIES
+                    }
+            except Exception as error:  # noqa: BLE001 - h5py reports damage as many types
+                self.directory.set_aside(path, f"{type(error).__name__}: {error}")
+                continue
             if differ:
                 self._log_event(
                     f"resumed across a change ({', '.join(differ)}): bits may differ "
@@ -534,6 +550,13 @@ class Simulation:
             self._truncate_diagnostics()
             self._truncate_torques()
             self._log_event(f"rewound to t = {self.time_years:.6g} yr")
+
+    def steer(self, output: Output) -> None:
+        """Takes the job-steering fields of ``output`` (checkpoint interval, wall
+        time, progress interval): a rerun's run file may change them."""
+        update = {name: getattr(output, name) for name in JOB_STEERING_OUTPUT}
+        steered = self.config.output.model_copy(update=update)
+        self.config = self.config.model_copy(update={"output": steered})
 
     # -- the lock ---------------------------------------------------------------------------
 
@@ -693,7 +716,10 @@ class Simulation:
             for family, names in self._engine.array_names().items():
                 group = f.create_group(family)
                 for name in names:
-                    group.create_dataset(name, data=self._engine.array(family, name))
+                    # Fletcher-32 checksums: a damaged checkpoint fails to read
+                    # (and the previous one is used) instead of loading wrong bits.
+                    values = self._engine.array(family, name)
+                    group.create_dataset(name, data=values, fletcher32=values.size > 0)
 
         began = wallclock.monotonic()
         with self.directory.lock():
@@ -885,7 +911,7 @@ class Simulation:
             raise UsageError(f"walltime_s = {walltime_s!r}: expected a finite number > 0")
         output = self.config.output
         if walltime_s is None and output.walltime is not None:
-            walltime_s = _parse_walltime(output.walltime)
+            walltime_s = parse_walltime(output.walltime)
         every_progress = progress_every_s or output.progress_every_seconds
         start = last_checkpoint = wallclock.monotonic()
         stop = _Stop(None)
@@ -909,6 +935,7 @@ class Simulation:
                     if walltime_s is not None:
                         # Leave room to write the checkpoint before the budget is spent.
                         margin = min(60.0, 0.1 * walltime_s) + 2.0 * self._checkpoint_s
+                        margin = min(margin, 0.5 * walltime_s)  # half the budget at least for work
                         stop.deadline = start + walltime_s - margin
                     if stop.is_set():
                         break
@@ -982,7 +1009,6 @@ CHECKPOINT_ATTRIBUTES = (
     "format",
     "code_version",
     "fingerprint",
-    "config_digest",
     "time",
     "time_years",
     "base_steps",
