@@ -399,17 +399,33 @@ def test_a_checkpoint_of_an_older_format_is_refused_by_name_and_kept(tmp_path):
     assert Simulation.resume(tmp_path / "run", allow_version_change=True).time_years == 0.25
 
 
-def test_an_ignored_signal_stays_ignored(tmp_path):
-    import threading
+class HangupDuringTheStep:
+    """Stands in for the engine: sends this process SIGHUP as each base step begins."""
 
+    def __init__(self, engine):
+        self.engine = engine
+        self.handlers = []
+
+    def advance(self, *args):
+        self.handlers.append(signal.getsignal(signal.SIGHUP))
+        os.kill(os.getpid(), signal.SIGHUP)
+        return self.engine.advance(*args)
+
+    def __getattr__(self, name):
+        return getattr(self.engine, name)
+
+
+def test_an_ignored_signal_stays_ignored(tmp_path):
     sim = Simulation(tiny_disk(), config(tmp_path / "run"))
+    engine = HangupDuringTheStep(sim._engine)
+    sim._engine = engine
     previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
     try:
-        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGHUP)).start()
-        summary = sim.run(t_end_years=1.0, progress=False)
+        summary = sim.run(t_end_years=0.5, progress=False)
     finally:
         signal.signal(signal.SIGHUP, previous)
-    assert not summary.interrupted and summary.time_years == pytest.approx(1.0)
+    assert engine.handlers == [signal.SIG_IGN, signal.SIG_IGN]
+    assert not summary.interrupted and summary.time_years == pytest.approx(0.5)
 
 
 def test_a_rerun_takes_the_new_steering_fields_and_the_same_place_given_another_way(tmp_path):
