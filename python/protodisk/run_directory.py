@@ -256,13 +256,7 @@ class RunDirectory:
 
     def truncate_diagnostics(self, rows: int) -> None:
         """Keeps the header and the first ``rows`` rows (those the checkpoint knows)."""
-        if not self.diagnostics_path.exists():
-            return
-        lines = atomic.read_lines(self.diagnostics_path)
-        keep = lines[: 1 + rows] if rows else []
-        text = "".join(line + "\n" for line in keep)
-        if self.diagnostics_path.read_text() != text:
-            atomic.write_text(self.diagnostics_path, text)
+        truncate_table(self.diagnostics_path, rows)
 
     def diagnostics_lines(self) -> list[str]:
         """The whole lines of diagnostics.csv (a torn last line is left out)."""
@@ -354,6 +348,17 @@ class RunDirectory:
             (self.path / name).unlink(missing_ok=True)
         for name in LAYOUT_FOLDERS:
             shutil.rmtree(self.path / name, ignore_errors=True)
+
+
+def truncate_table(path: Path, rows: int) -> None:
+    """Keeps the header and the first ``rows`` rows of an appended table
+    (those a checkpoint knows); rewritten atomically, and only when it changes."""
+    if not path.exists():
+        return
+    keep = atomic.read_lines(path)[: 1 + rows] if rows else []
+    text = "".join(line + "\n" for line in keep)
+    if path.read_text() != text:
+        atomic.write_text(path, text)
 
 
 #: Run-file fields that only steer the job: they may change between a run and its rerun.

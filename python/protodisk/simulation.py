@@ -39,7 +39,7 @@ from protodisk.errors import (
     UsageError,
 )
 from protodisk.progress import RunProgress
-from protodisk.run_directory import RunDirectory
+from protodisk.run_directory import RunDirectory, truncate_table
 from protodisk.snapshot import Snapshot
 
 if TYPE_CHECKING:
@@ -848,11 +848,7 @@ class Simulation:
     def _truncate_torques(self) -> None:
         """Drops torque rows written after the checkpoint (they will be redone)."""
         for path in sorted(self.directory.analysis.glob("torque_planet*.csv")):
-            lines = atomic.read_lines(path)
-            keep = lines[: 1 + self._torque_rows] if self._torque_rows else []
-            text = "".join(line + "\n" for line in keep)
-            if path.read_text() != text:
-                atomic.write_text(path, text)
+            truncate_table(path, self._torque_rows)
 
     def diagnostics(self) -> pd.DataFrame:
         """The diagnostics table of the run so far (one row per base step)."""

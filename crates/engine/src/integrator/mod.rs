@@ -860,42 +860,31 @@ impl System {
     /// each with its id, the quantity that went bad, its position and h.
     fn check_finite(&self, t: f64, gas: &[u32], bodies: &[usize]) -> Result<()> {
         let mut bad = Vec::new();
-        let finite = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
         for &s in gas {
             let s = s as usize;
             let (h, thermal) = (self.gas_fields.h[s], self.gas_fields.thermal[s]);
-            let quantity = if !finite(self.gas.position_at(s, t)) {
-                "position"
-            } else if !finite(self.gas.velocity[s]) {
-                "velocity"
-            } else if !finite(self.gas.acceleration[s]) {
-                "acceleration"
-            } else if !(h.is_finite() && h > 0.0) {
-                "smoothing length"
+            let motion =
+                (self.gas.position_at(s, t), self.gas.velocity[s], self.gas.acceleration[s]);
+            let quantity = non_finite_motion(motion).or(if !(h.is_finite() && h > 0.0) {
+                Some("smoothing length")
             } else if !thermal.is_finite() {
-                "thermal variable"
+                Some("thermal variable")
             } else {
-                continue;
-            };
-            bad.push(format!(
-                "gas id {} ({quantity}) at {:?} AU, h = {h:.4e} AU",
-                self.gas.id[s], self.gas.position[s]
-            ));
+                None
+            });
+            if let Some(quantity) = quantity {
+                bad.push(format!(
+                    "gas id {} ({quantity}) at {:?} AU, h = {h:.4e} AU",
+                    self.gas.id[s], self.gas.position[s]
+                ));
+            }
         }
         for &k in bodies {
-            let quantity = if !finite(self.body_position_at(k, t)) {
-                "position"
-            } else if !finite(self.bodies.velocity[k]) {
-                "velocity"
-            } else if !finite(self.bodies.acceleration[k]) {
-                "acceleration"
-            } else {
-                continue;
-            };
-            bad.push(format!(
-                "body id {} ({quantity}) at {:?} AU",
-                self.bodies.id[k], self.bodies.position[k]
-            ));
+            let b = &self.bodies;
+            let motion = (self.body_position_at(k, t), b.velocity[k], b.acceleration[k]);
+            if let Some(quantity) = non_finite_motion(motion) {
+                bad.push(format!("body id {} ({quantity}) at {:?} AU", b.id[k], b.position[k]));
+            }
         }
         if bad.is_empty() {
             return Ok(());
@@ -913,6 +902,17 @@ impl System {
             ),
         })
     }
+}
+
+/// The first of position, velocity and acceleration that is not finite, by name.
+fn non_finite_motion(
+    (position, velocity, acceleration): ([f64; 3], [f64; 3], [f64; 3]),
+) -> Option<&'static str> {
+    let finite = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
+    [("position", position), ("velocity", velocity), ("acceleration", acceleration)]
+        .into_iter()
+        .find(|&(_, v)| !finite(v))
+        .map(|(name, _)| name)
 }
 
 /// `u` with negative values (and −0) raised to +0 and a NaN kept (`f64::max`
