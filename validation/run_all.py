@@ -17,6 +17,7 @@ import migration
 import resolution
 import shocks
 import studies
+import timestep
 from common import Report, arguments
 
 #: (script, extra arguments) in the order they run.
@@ -29,6 +30,7 @@ SCRIPTS = [
     (migration, ["--case", "gap"]),
     (resolution, []),
     (studies, []),
+    (timestep, []),
 ]
 
 

@@ -77,7 +77,10 @@ SNAPSHOT_GAS_FIELDS = (
 class StepDiagnostics:
     """What one base step did: conserved quantities after it (energies in
     Msun AU² yr⁻², momentum in Msun AU yr⁻¹, angular momentum in
-    Msun AU² yr⁻¹), the particles on each rung, and the work it took."""
+    Msun AU² yr⁻¹), the particles on each rung, and the work it took.
+    ``rung_criteria[name][r]``: the rung assignments of the step (one per
+    update) that put a particle on rung r, by the criterion of SPEC §6 that
+    set it (``TIMESTEP_CRITERIA``)."""
 
     time_years: float
     kinetic: float
@@ -87,6 +90,7 @@ class StepDiagnostics:
     angular_momentum: tuple[float, float, float]
     rung_counts: tuple[int, ...]
     profile: dict[str, float]
+    rung_criteria: dict[str, tuple[int, ...]]
 
     @property
     def total_energy(self) -> float:
@@ -105,8 +109,16 @@ class StepDiagnostics:
             angular_momentum=tuple(MOMENTUM_PER_CODE * j for j in d["angular_momentum"]),
             rung_counts=tuple(d["rung_counts"]),
             profile={k: d[k] for k in PROFILE_KEYS},
+            rung_criteria={
+                name: tuple(int(counts[c]) for counts in d["rung_criteria"])
+                for c, name in enumerate(TIMESTEP_CRITERIA)
+            },
         )
 
+
+#: What can set a particle's rung (SPEC §6): acceleration, courant, energy,
+#: base_step (none below it), neighbour_limiter, synchronisation, planets (the star).
+TIMESTEP_CRITERIA: tuple[str, ...] = tuple(native.TIMESTEP_CRITERIA)
 
 #: The work counts and wall times (s) the engine reports per base step.
 PROFILE_KEYS = (

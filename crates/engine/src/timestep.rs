@@ -37,6 +37,66 @@ pub fn energy_limit(u: f64, du_dt: f64) -> f64 {
     }
 }
 
+/// What set a particle's rung at an assignment (the histogram of SPEC §6's
+/// criteria per rung that `Profile::rung_criteria` keeps, a column each in
+/// the order of `ALL`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(usize)]
+pub enum Criterion {
+    /// η_accel sqrt(ℓ/|a|).
+    Acceleration,
+    /// The Courant condition (gas).
+    Courant,
+    /// 0.25 u/|du/dt| (adiabatic gas).
+    Energy,
+    /// No criterion below the base step: rung 0.
+    BaseStep,
+    /// Kept within two rungs of its neighbours' deepest.
+    NeighbourLimiter,
+    /// Not yet synchronised with the shallower rung it asked for.
+    Synchronisation,
+    /// The star, on the deepest rung of the planets.
+    Planets,
+}
+
+impl Criterion {
+    /// Every criterion, in the order of `Profile::rung_criteria`'s columns.
+    pub const ALL: [Criterion; 7] = [
+        Criterion::Acceleration,
+        Criterion::Courant,
+        Criterion::Energy,
+        Criterion::BaseStep,
+        Criterion::NeighbourLimiter,
+        Criterion::Synchronisation,
+        Criterion::Planets,
+    ];
+
+    /// Its name in diagnostics.
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Acceleration => "acceleration",
+            Criterion::Courant => "courant",
+            Criterion::Energy => "energy",
+            Criterion::BaseStep => "base_step",
+            Criterion::NeighbourLimiter => "neighbour_limiter",
+            Criterion::Synchronisation => "synchronisation",
+            Criterion::Planets => "planets",
+        }
+    }
+}
+
+/// The smallest of the candidate limits and the criterion it belongs to (the
+/// first on a tie).
+pub fn tightest(limits: &[(f64, Criterion)]) -> (f64, Criterion) {
+    limits.iter().copied().fold((f64::INFINITY, Criterion::BaseStep), |best, c| {
+        if c.0 < best.0 {
+            c
+        } else {
+            best
+        }
+    })
+}
+
 /// Step of rung `rung` (code units).
 #[inline]
 pub fn rung_step(base_step: f64, rung: u8) -> f64 {
@@ -84,6 +144,18 @@ mod tests {
         // 8 ticks: rung 3 steps are one tick, rung 0 the whole base step.
         let at: Vec<u8> = (0..=8).map(|t| shallowest_synchronised(t, 3)).collect();
         assert_eq!(at, vec![0, 3, 2, 3, 1, 3, 2, 3, 0]);
+    }
+
+    #[test]
+    fn the_tightest_limit_names_its_criterion() {
+        let limits = [
+            (2.0, Criterion::BaseStep),
+            (0.5, Criterion::Acceleration),
+            (0.5, Criterion::Courant),
+            (f64::INFINITY, Criterion::Energy),
+        ];
+        assert_eq!(tightest(&limits), (0.5, Criterion::Acceleration));
+        assert_eq!(tightest(&limits[..1]), (2.0, Criterion::BaseStep));
     }
 
     #[test]

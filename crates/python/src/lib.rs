@@ -399,6 +399,8 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<simulation::Engine>()?;
     m.add("MAX_RUNG_LIMIT", engine::integrator::MAX_RUNG_LIMIT)?;
     m.add("MULTIPOLE_ORDER", engine::multipole::ORDER)?;
+    let criteria: Vec<&str> = engine::timestep::Criterion::ALL.iter().map(|c| c.name()).collect();
+    m.add("TIMESTEP_CRITERIA", criteria)?;
     m.add_function(wrap_pyfunction!(gravity_field, m)?)?;
     m.add_function(wrap_pyfunction!(default_thread_count, m)?)?;
     m.add_function(wrap_pyfunction!(sph_hydro, m)?)?;

@@ -259,6 +259,9 @@ fn diagnostics_dict<'py>(py: Python<'py>, d: &Diagnostics) -> PyResult<Bound<'py
     out.set_item("sub_steps", p.sub_steps)?;
     out.set_item("rebuilds", p.rebuilds)?;
     out.set_item("clamped", p.clamped)?;
+    let rung_criteria: Vec<Vec<u64>> =
+        p.rung_criteria.iter().map(|counts| counts.to_vec()).collect();
+    out.set_item("rung_criteria", rung_criteria)?;
     out.set_item("wall_s", d.wall_s)?;
     Ok(out)
 }

@@ -49,9 +49,12 @@ use crate::gravity::check_theta;
 use crate::neighbours::NeighbourLists;
 use crate::particles::PointMasses;
 use crate::sph::SphParams;
+use crate::timestep::Criterion::{
+    self, Acceleration, BaseStep, Courant, Energy, NeighbourLimiter, Planets, Synchronisation,
+};
 use crate::timestep::{
     acceleration_limit, courant_limit, energy_limit, rung_for_limit, rung_step,
-    shallowest_synchronised,
+    shallowest_synchronised, tightest,
 };
 use crate::tree::{ActiveMarks, Drift, Tree, DEFAULT_BUCKET_SIZE};
 
@@ -137,6 +140,9 @@ pub struct Profile {
     pub rebuilds: u64,
     /// Particles whose criteria asked for a step below the deepest rung's.
     pub clamped: u64,
+    /// Rung assignments (one per update) by new rung and by the criterion
+    /// that set it, columns in the order of `Criterion::ALL`.
+    pub rung_criteria: Vec<[u64; Criterion::ALL.len()]>,
 }
 
 /// A particle's rung assignment at the end of a step, recorded when
@@ -745,25 +751,29 @@ impl System {
         let shallowest = shallowest_synchronised(tick, n.max_rung);
         let adiabatic = self.physics.eos.is_adiabatic();
         let f = &self.gas_fields;
-        let limits: Vec<f64> = gas
+        let limits: Vec<(f64, Criterion)> = gas
             .par_iter()
             .map(|&s| {
                 let s = s as usize;
                 let h = f.h[s];
-                let mut limit = acceleration_limit(n.eta_accel, h, self.gas.acceleration[s])
-                    .min(courant_limit(
-                        n.eta_courant,
-                        h,
-                        f.sound_speed[s],
-                        sph.alpha,
-                        sph.beta,
-                        f.mu_max[s],
-                    ))
-                    .min(n.base_step);
-                if adiabatic {
-                    limit = limit.min(energy_limit(f.thermal[s], f.du_dt[s]));
-                }
-                limit
+                let energy =
+                    if adiabatic { energy_limit(f.thermal[s], f.du_dt[s]) } else { f64::INFINITY };
+                tightest(&[
+                    (acceleration_limit(n.eta_accel, h, self.gas.acceleration[s]), Acceleration),
+                    (
+                        courant_limit(
+                            n.eta_courant,
+                            h,
+                            f.sound_speed[s],
+                            sph.alpha,
+                            sph.beta,
+                            f.mu_max[s],
+                        ),
+                        Courant,
+                    ),
+                    (energy, Energy),
+                    (n.base_step, BaseStep),
+                ])
             })
             .collect();
         let neighbour_rungs = self.neighbour_rung_max(gas);
@@ -771,14 +781,23 @@ impl System {
         let mut changes = Vec::new();
         for (k, &s) in gas.iter().enumerate() {
             let s = s as usize;
-            let needed = rung_for_limit(limits[k], n.base_step, n.max_rung);
-            if rung_step(n.base_step, needed) > limits[k] {
+            let (limit, criterion) = limits[k];
+            let needed = rung_for_limit(limit, n.base_step, n.max_rung);
+            if rung_step(n.base_step, needed) > limit {
                 self.profile.clamped += 1;
             }
             let limited = needed.max(neighbour_rungs[k].saturating_sub(2));
             let new = limited.max(shallowest);
+            let set_by = if new > limited {
+                Synchronisation
+            } else if limited > needed {
+                NeighbourLimiter
+            } else {
+                criterion
+            };
+            self.profile.count_rung(new, set_by);
             if logging {
-                changes.push((self.gas.id[s], self.gas.rung[s], new, limits[k]));
+                changes.push((self.gas.id[s], self.gas.rung[s], new, limit));
             }
             self.gas.rung[s] = new;
         }
@@ -796,14 +815,25 @@ impl System {
                 self.bodies.acceleration[k],
             )
             .min(n.base_step);
-            let mut needed = rung_for_limit(limit, n.base_step, n.max_rung);
-            if rung_step(n.base_step, needed) > limit {
+            let own = rung_for_limit(limit, n.base_step, n.max_rung);
+            if rung_step(n.base_step, own) > limit {
                 self.profile.clamped += 1;
             }
+            let mut needed = own;
             if self.has_star && k == 0 {
                 needed = self.bodies.rung[1..].iter().copied().fold(needed, u8::max);
             }
             let new = needed.max(shallowest);
+            let set_by = if new > needed {
+                Synchronisation
+            } else if needed > own {
+                Planets
+            } else if limit < n.base_step {
+                Acceleration
+            } else {
+                BaseStep
+            };
+            self.profile.count_rung(new, set_by);
             if logging {
                 changes.push((self.bodies.id[k], self.bodies.rung[k], new, limit));
             }
@@ -931,7 +961,25 @@ impl Profile {
             sub_steps: self.sub_steps - earlier.sub_steps,
             rebuilds: self.rebuilds - earlier.rebuilds,
             clamped: self.clamped - earlier.clamped,
+            rung_criteria: self
+                .rung_criteria
+                .iter()
+                .enumerate()
+                .map(|(rung, counts)| {
+                    let before = earlier.rung_criteria.get(rung).copied().unwrap_or_default();
+                    std::array::from_fn(|c| counts[c] - before[c])
+                })
+                .collect(),
         }
+    }
+
+    /// Counts one rung assignment.
+    fn count_rung(&mut self, rung: u8, set_by: Criterion) {
+        let rung = rung as usize;
+        if self.rung_criteria.len() <= rung {
+            self.rung_criteria.resize(rung + 1, [0; Criterion::ALL.len()]);
+        }
+        self.rung_criteria[rung][set_by as usize] += 1;
     }
 }
 
