@@ -110,6 +110,63 @@ def test_a_fixed_orbit_planet_still_pulls_the_star(tmp_path):
     assert np.linalg.norm(acc - gas_only) > 0.1 * np.linalg.norm(acc)
 
 
+def with_envelope(snapshot, n_blob=60, radius_au=0.03, seed=4):
+    """The snapshot plus a dense ball of gas around planet 0, moving with it,
+    that the Hill iteration (SPEC §8.2) captures as its envelope."""
+    rng = np.random.default_rng(seed)
+    gas, planet = snapshot.gas, snapshot.planets
+    direction = rng.normal(size=(n_blob, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    ball = planet["pos"][0] + direction * radius_au * rng.random((n_blob, 1)) ** (1 / 3)
+    extra = {
+        "id": gas["id"].max() + 1 + np.arange(n_blob),
+        "mass": np.full(n_blob, gas["mass"][0]),
+        "pos": ball,
+        "vel": np.repeat(planet["vel"][:1], n_blob, axis=0),
+        "softening": np.full(n_blob, gas["softening"][0]),
+        "temperature": np.full(n_blob, gas["temperature"][0]),
+    }
+    snapshot.gas = {name: np.concatenate([gas[name], extra[name]]) for name in gas}
+    return snapshot
+
+
+def test_a_fixed_orbit_planet_accretes_with_its_orbit_held(tmp_path):
+    # SPEC §8.11 (accretion optional): the engine accretes nothing onto any
+    # planet particle, fixed or free; the analysis counts the gas bound round
+    # it in M_p and J̇_acc (SPEC §8.2, §8.10) as for a free planet, and takes
+    # the orbit from the particle, which is held. The ball placed round the
+    # planet here is not in equilibrium: it loses members as it expands.
+    from protodisk.analysis import orbital_elements, planet_history
+    from protodisk.analysis.orbit import is_fixed_orbit
+    from protodisk.analysis.planet import captured_envelope
+
+    initial = with_envelope(tiny_disk(True))
+    sim = Run.start(initial, config(tmp_path / "run"), threads=1)
+    sim.run(t_end_years=STEPS * BASE_STEP_YEARS, progress=False)
+    assert is_fixed_orbit(sim.snapshot()) and not is_fixed_orbit(tiny_disk(False))
+    history = planet_history(tmp_path / "run")
+    assert len(history) == STEPS + 1
+    particle_mjup = units.msun_to_mjup(initial.planets["mass"][0])
+    assert (history["n_members"] > 0).all()
+    assert (history["mass_mjup"] > particle_mjup).all()
+    assert np.abs(history["a_au"] / 5.2 - 1.0).max() < 1e-12
+    assert history["e"].max() < 1e-12
+    assert np.isfinite(history["jdot_accreted"].iloc[1:]).all()
+    assert np.isfinite(history["dadt_budget"].iloc[1:]).all()
+    assert (history["jdot_accreted"].iloc[1:] != 0).any()
+    assert sim.snapshot().planets["mass"][0] == initial.planets["mass"][0]
+    # The envelope's own centre of mass is off the held orbit by far more.
+    last = sim.snapshot()
+    envelope = captured_envelope(last)
+    star = last.star
+    drifting = orbital_elements(
+        envelope.centre_au - star["pos"][0],
+        envelope.velocity - star["vel"][0],
+        units.G * (star["mass"][0] + envelope.mass_msun),
+    )
+    assert abs(drifting.a_au / 5.2 - 1.0) > 1e-6
+
+
 def checkpoint_arrays(run_dir):
     with h5py.File(run_dir / "checkpoints" / "checkpoint.h5", "r") as f:
         return {

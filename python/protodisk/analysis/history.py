@@ -12,7 +12,7 @@ import pandas as pd
 
 from protodisk import units
 from protodisk.analysis import torque
-from protodisk.analysis.orbit import orbital_elements
+from protodisk.analysis.orbit import is_fixed_orbit, orbital_elements, planet_orbit
 from protodisk.analysis.planet import captured_envelope
 from protodisk.atomic import atomic_path
 from protodisk.snapshot import Snapshot
@@ -55,15 +55,22 @@ class SnapshotState:
 def snapshot_state(path: Path, planet: int) -> SnapshotState:
     """The history row of a snapshot file up to the torques (SPEC §8.1, §8.2,
     §8.10: Γ on the planet particle, Hill exclusion f = 1 with the envelope's
-    r_H, split at the envelope's a), and what J̇_acc needs from it."""
+    r_H, split at the envelope's a), and what J̇_acc needs from it. The orbit
+    is the envelope's centre of mass's, or for a fixed-orbit planet (SPEC
+    §8.11) the planet particle's own, so that it stays fixed to round-off."""
     snap = Snapshot.load(path)
     envelope = captured_envelope(snap, planet)
     star, gas = snap.star, snap.gas
-    orbit = orbital_elements(
-        envelope.centre_au - star["pos"][0],
-        envelope.velocity - star["vel"][0],
-        units.G * (star["mass"][0] + envelope.mass_msun),
-    )
+    if is_fixed_orbit(snap, planet):
+        # Held on its orbit (SPEC §8.11): the orbit is the planet particle's, which
+        # the envelope's centre of mass only jitters about; the mass is the envelope's.
+        orbit = planet_orbit(snap, planet)
+    else:
+        orbit = orbital_elements(
+            envelope.centre_au - star["pos"][0],
+            envelope.velocity - star["vel"][0],
+            units.G * (star["mass"][0] + envelope.mass_msun),
+        )
     torques = torque.planet_torques(
         snap, planet, hill_radius_au=envelope.hill_radius_au, a_au=orbit.a_au
     )

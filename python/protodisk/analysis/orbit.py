@@ -51,3 +51,18 @@ def planet_orbit(snapshot: object, planet: int = 0, planet_mass_msun: float | No
         snapshot.planets["vel"][planet] - star["vel"][0],
         mu,
     )
+
+
+def is_fixed_orbit(snapshot: object, planet: int = 0) -> bool:
+    """Whether the planet is held on its initial circular orbit (SPEC §8.11):
+    ``fixed_orbit`` of its model in the snapshot's metadata (the disk builder's
+    planet models, under "initial" in the snapshots of a run); False without them."""
+    metadata = snapshot.metadata if isinstance(snapshot.metadata, dict) else {}
+    models = metadata.get("planets")
+    initial = metadata.get("initial")
+    if models is None and isinstance(initial, dict):
+        models = initial.get("planets")
+    if not isinstance(models, list) or len(models) != snapshot.count("planets"):
+        return False
+    model = models[planet]
+    return isinstance(model, dict) and model.get("fixed_orbit", False) is True
