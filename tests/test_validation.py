@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 VALIDATION = Path(__file__).resolve().parent.parent / "validation"
@@ -116,11 +117,20 @@ def test_changes_per_decade_fall_for_any_power_law_however_n_is_spaced():
         assert np.all(np.diff(changes) < 0), p
 
 
-def test_the_budget_identity_sees_a_wrong_budget_column(tmp_path):
+@pytest.fixture(scope="module")
+def tiny_run():
+    """One run of the standard case at the tiny size (its analysis, loaded)."""
     import studies
 
     with tempfile.TemporaryDirectory() as folder:
         (data,) = studies.small_runs("tiny", Path(folder), threads=1, seeds=[1])
+    return data
+
+
+def test_the_budget_identity_sees_a_wrong_budget_column(tiny_run):
+    import studies
+
+    data = tiny_run
     history = data.history
     assert studies.budget_residual(history, data.star_mass_msun) <= studies.ROUND_OFF
     wrong = history.assign(dadt_budget=history["dadt_budget"] * (1.0 + 1e-6))
@@ -168,19 +178,62 @@ def test_the_fragmentation_study_reads_its_planet_free_suite(tmp_path):
         '"initial_conditions.toomre_q_min" = [0.8, 2.0]\n'
     )
     table = run_suite(suites / "fragmentation.toml", workers=1, progress=False)
-    # No planet: the analysis step fails after the integration reached its end.
-    assert set(table["status"]) == {"failed"} and (table["time_reached_years"] >= 5.1).all()
+    # No planet: each run is analysed as a disk, and completes.
+    assert set(table["status"]) == {"started"} and (table["time_reached_years"] >= 5.1).all()
+    assert (table["clumps"] == 0).all() and table["first_clump_time_years"].isna().all()
+    assert table["toomre_q_min_initial"].between(0.3, 2.5).all()
+    # The planet's columns are empty (missing), not numbers.
+    for column in ("migration_rate_au_per_yr", "toomre_q_planet", "final_a_au"):
+        assert table[column].isna().all(), column
+    saved = pd.read_csv(suites / "fragmentation" / "table.csv")
+    assert saved["clumps"].tolist() == [0, 0] and saved["migration_rate_au_per_yr"].isna().all()
     report = studies.main(
         ["--size", "full", "--study", "fragmentation", "--suites", str(suites)]
         + ["--out", str(tmp_path)]
     )
     assert report.numbers["fragmentation: runs complete, of 2"] == 1.0
-    assert [k for k in report.numbers if k.startswith("toomre_q_min-0.8: bound clumps")]
+    name = "toomre_q_min-0.8"
+    assert report.numbers[f"{name}: bound clumps at t = 8 yr"] == 0
+    assert f"{name}: first clump formed: none formed." in report.path.read_text()
+    assert 0.3 < report.numbers[f"{name}: minimum Toomre Q of the initial disk"] < 1.5
     # Five years are too few for clumps: no threshold is bracketed, and that fails.
     assert report.failures == ["fragmentation threshold Q_min"]
 
 
-def test_every_full_study_writes_its_figures_from_runs(tmp_path):
+def test_the_quick_form_holds_the_signs_of_the_torques(tiny_run, tmp_path):
+    """At the quick size the mean over seeds of the inner disk's torque is held
+    to > 0 and the outer disk's and the net one outside r_H to < 0 (SPEC §8.10);
+    at the tiny size, where the signs are seed noise, they are information."""
+    import dataclasses
+
+    import studies
+
+    def seeds(inner, outer):
+        summary = {
+            **tiny_run.summary,
+            "torque_inner_msun_au2_per_yr2": inner,
+            "torque_outer_msun_au2_per_yr2": outer,
+            "torque_total_excl_hill_msun_au2_per_yr2": inner + outer,
+        }
+        return [dataclasses.replace(tiny_run, name=f"s-{k}", summary=summary) for k in (1, 2)]
+
+    labels = [f"{label}, mean over seeds" for _key, label, _band in studies.TORQUE_SIGNS]
+    right = common.Report("signs", "signs", "quick", tmp_path)
+    studies.torque_signs(right, seeds(2e-7, -1e-6), checked=True)
+    assert right.passed and right.checks == 3
+    assert right.numbers[labels[0]] == pytest.approx(-8e-7)
+    wrong = common.Report("signs", "signs", "quick", tmp_path)
+    studies.torque_signs(wrong, seeds(-2e-7, 1e-6), checked=True)
+    assert wrong.failures == labels
+    tiny = common.Report("signs", "signs", "tiny", tmp_path)
+    studies.torque_signs(tiny, seeds(-2e-7, 1e-6), checked=False)
+    assert tiny.passed and tiny.checks == 0 and set(labels) <= set(tiny.numbers)
+    # The tiny run's own torques are finite: the figures the quick size checks exist.
+    for key, _label, _band in studies.TORQUE_SIGNS:
+        assert math.isfinite(tiny_run.summary[key]), key
+
+
+def test_every_full_study_writes_its_figures_from_runs(tiny_run, tmp_path):
     """Each study's checks and figures on copies of one tiny run standing in for a
     suite's runs (the rates varied so the fits have something to fit)."""
     import dataclasses
@@ -189,8 +242,7 @@ def test_every_full_study_writes_its_figures_from_runs(tmp_path):
 
     from protodisk.config import RunFile
 
-    with tempfile.TemporaryDirectory() as folder:
-        (data,) = studies.small_runs("tiny", Path(folder), threads=1, seeds=[1])
+    data = tiny_run
 
     def copy(name, k, **fields):
         run = RunFile.model_validate(
@@ -200,7 +252,33 @@ def test_every_full_study_writes_its_figures_from_runs(tmp_path):
         summary["accretion_rate_msun_per_yr"] = 1e-6 * (1 + k)
         return dataclasses.replace(data, name=name, run=run, summary=summary)
 
+    def planet_free(name, q, clumps, first_years):
+        run = RunFile.model_validate(
+            {
+                "t_end_years": 500.0,
+                "planets": [],
+                "initial_conditions": {"n_particles": 20_000, "toomre_q_min": q},
+            }
+        )
+        summary = {
+            "planet": None,
+            "time_years": [0.0, 500.0],
+            "clumps": clumps,
+            "clumps_formed": clumps,
+            "first_clump_time_years": first_years,
+            "clump_density_msun_per_au3": 4.6e-5,
+            "clump_density_kind": "Hill density at the disk's outer edge",
+            "toomre_q_min_initial": q,
+        }
+        no_history = pd.DataFrame()
+        return dataclasses.replace(data, name=name, run=run, summary=summary, history=no_history)
+
     runs = {
+        "fragmentation": [
+            planet_free("q-0.8", 0.8, 3, 120.0),
+            planet_free("q-1.4", 1.4, 1, 300.0),
+            planet_free("q-2", 2.0, 0, None),
+        ],
         "standard": [copy("standard", 0)],
         "long": [copy("long", 0)],
         "resolution": [

@@ -14,7 +14,6 @@ import time
 import disk
 import evrard
 import migration
-import resolution
 import shocks
 import studies
 from common import Report, arguments
@@ -27,7 +26,6 @@ SCRIPTS = [
     (migration, ["--case", "standard"]),
     (migration, ["--case", "2d"]),
     (migration, ["--case", "gap"]),
-    (resolution, []),
     (studies, []),
 ]
 

@@ -1,6 +1,8 @@
 """Why the planet migrates (issue 29): the studies of the standard case at full
 resolution, read from the tables of finished suites (examples/suites/*.toml);
-at the tiny and quick sizes a few small runs of the standard case made here.
+at the tiny and quick sizes the small forms of three of them made here: a few
+runs of the standard case, and the resolution and fragmentation suites with
+fewer particles and a short end time, made from their suite files.
 
 Every run is held to what holds at any resolution: finite rates and the
 angular-momentum budget identity of SPEC §8.10 (dadt_budget is the rate that
@@ -8,7 +10,9 @@ torque_total_excl_hill + jdot_accreted imply, on the run's own numbers). At
 the full size each study adds its own checks: Γ + J̇_acc against the measured
 da/dt, convergence with N, accretion against planet mass, migration linear in
 disk mass, the seed scatter, 2D/3D and self-gravity, the fragmentation
-threshold in Toomre Q.
+threshold in Toomre Q. At the quick size the standard case's mean rate over
+seeds is held to inwards and its torques to their signs (inner disk > 0,
+outer disk < 0, net < 0).
 
     python validation/studies.py [--size tiny|quick|full] [--study NAME ...] [--suites DIR]
 """
@@ -29,12 +33,11 @@ from common import Report, arguments, plt, run
 from migration import MINIMUM_ORBITS, accretion_floor, migration_band, orbits_at_planet
 
 from protodisk import Run, ic, units
-from protodisk.analysis.clumps import find_clumps
 from protodisk.analysis.rates import fit_line
 from protodisk.analysis.report import analyze_run
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
-from protodisk.sweep import COMPLETE, FAILED, load_suite
+from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"
@@ -78,6 +81,24 @@ BUDGET_WHY = (
     "solved for ȧ; recomputed here from the run's own Γ (outside r_H), J̇_acc, a, e, M_p: "
     f"equal to round-off ({ROUND_OFF:g} of the largest term)"
 )
+#: The signs of the disk's torques on the standard planet (SPEC §8.10): summary key,
+#: label and band (Msun AU² yr⁻²).
+TORQUE_SIGNS = (
+    ("torque_total_excl_hill_msun_au2_per_yr2", "net Γ outside r_H", (-math.inf, 0.0)),
+    ("torque_outer_msun_au2_per_yr2", "Γ of the outer disk", (-math.inf, 0.0)),
+    ("torque_inner_msun_au2_per_yr2", "Γ of the inner disk", (0.0, math.inf)),
+)
+TORQUE_SIGN_WHY = (
+    "the planet's wake: the inner disk's Lindblad torque pushes the planet forwards (> 0), "
+    "the outer disk's pulls it back (< 0) and is the larger for Σ ∝ R^-3/2 (Ward 1997; "
+    "Tanaka et al. 2002), so the net torque outside r_H is < 0"
+)
+#: Why the torques' signs are information at the tiny size, as measured.
+TORQUE_SIGN_TINY = (
+    "the signs are not robust at this size: at 1500 particles over 7.6 yr (seeds 1–5, "
+    "measured 2026-12-23) the inner disk's torque was negative in 3 of 5 seeds, the outer's "
+    "positive in 2 of 5 and the net positive in 2 of 5"
+)
 PULL_WHY = (
     "if the budget of SPEC §8.10 closes, the fitted da/dt and the mean rate from Γ + J̇_acc "
     f"over the same window differ by noise: within {PULL:g} combined standard errors (99.7%)"
@@ -97,9 +118,11 @@ class RunData:
 
 
 def load_run(name: str, run: RunFile, directory: Path) -> RunData:
-    """A run directory's analysis (analysis/summary.json, history.csv) and its star's mass."""
+    """A run directory's analysis (analysis/summary.json, history.csv) and its star's
+    mass; a run without planets has no history (an empty table)."""
     summary = json.loads((directory / "analysis" / "summary.json").read_text())
-    history = pd.read_csv(directory / "analysis" / "history.csv")
+    has_planet = summary["planet"] is not None
+    history = pd.read_csv(directory / "analysis" / "history.csv") if has_planet else pd.DataFrame()
     first = Snapshot.load(sorted((directory / "snapshots").glob("*.h5"))[0])
     return RunData(name, run, summary, history, float(first.star["mass"][0]), directory)
 
@@ -293,6 +316,34 @@ def seed_scatter(report: Report, runs: list[RunData], full: bool) -> None:
         report.number("linear theory, mean over seeds", theory, "AU/yr", "SPEC §8.9")
 
 
+def number_or_note(
+    report: Report, label: str, value: float, unit: str, why: str, missing: str
+) -> None:
+    """A number (information), or where it does not exist (NaN) a sentence
+    saying why, so that every figure of a report is a value."""
+    if math.isfinite(value):
+        report.number(label, value, unit, why)
+    else:
+        report.text(f"{label}: {missing}.")
+
+
+def torque_signs(report: Report, runs: list[RunData], checked: bool) -> None:
+    """The signs of the fit-window mean torques of the inner disk, the outer disk
+    and their sum outside r_H: each run's as information, the mean over the
+    runs (seeds) a check when ``checked`` (the quick size: one run's sign is
+    seed noise, 1 of 3 seeds had Γ_inner < 0 at 1e4 over 51 yr when measured)."""
+    unit = "Msun AU² yr⁻²"
+    for key, label, (low, high) in TORQUE_SIGNS:
+        values = [math.nan if d.summary[key] is None else d.summary[key] for d in runs]
+        for data, value in zip(runs, values, strict=True):
+            report.number(f"{data.name}: {label}", value, unit, "fit-window mean, one seed")
+        mean = float(np.mean(values))
+        if checked:
+            report.check(f"{label}, mean over seeds", mean, low, high, unit, TORQUE_SIGN_WHY)
+        else:
+            report.number(f"{label}, mean over seeds", mean, unit, TORQUE_SIGN_TINY)
+
+
 def study_standard(report: Report, runs: list[RunData]) -> None:
     for data in runs:
         hold_run(report, data, check_pull=True)
@@ -343,38 +394,56 @@ def per_decade_changes(n: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.abs(np.diff(values)) / np.diff(np.log10(n))
 
 
-def study_resolution(report: Report, runs: list[RunData]) -> None:
+def study_resolution(report: Report, runs: list[RunData], full: bool = True) -> None:
+    """Both rates against N (the suite's ladder of N and seeds): each run held to
+    what holds at any resolution; at the full size the mean over seeds at each N
+    held to linear theory and the change per decade of N to shrinking with N,
+    at the small sizes (too short for a steady torque) both are information."""
     for data in runs:
-        hold_run(report, data, check_pull=True)
+        hold_run(report, data, check_pull=full)
     frame = pd.DataFrame(
         {
             "n": [d.run.initial_conditions.n_particles for d in runs],
             "migration": [d.summary["migration_rate_au_per_yr"] for d in runs],
             "accretion": [d.summary["accretion_rate_msun_per_yr"] for d in runs],
+            "theory": [
+                d.summary["linear_theory_migration_rate_au_per_yr"] or math.nan for d in runs
+            ],
         }
     )
     stats = frame.groupby("n").agg(["mean", "std", "count"])
     n = stats.index.to_numpy(dtype=float)
+    steady = full and orbits_at_planet(runs[0].run.t_end_years) >= MINIMUM_ORBITS
+    for k, rate in enumerate(stats[("migration", "mean")]):
+        theory = stats[("theory", "mean")].iloc[k]
+        label = f"migration rate at N = {n[k]:.0f}, mean over seeds, against theory"
+        if steady:
+            hold_theory(report, label, rate, theory, "standard")
+        else:
+            report.number(label, rate, "AU/yr", f"a short run (linear theory {theory:.3g})")
     for column, unit in (("migration", "AU/yr"), ("accretion", "Msun/yr")):
         means = stats[(column, "mean")].to_numpy()
         for k, value in enumerate(means):
+            count = stats[(column, "count")].iloc[k]
             report.number(
-                f"{column} rate at N = {n[k]:.0f}, mean of {stats[(column, 'count')].iloc[k]}",
+                f"{column} rate at N = {n[k]:.0f}, mean of {count}",
                 value,
                 unit,
-                f"std {stats[(column, 'std')].iloc[k]:.3g}",
+                f"std {stats[(column, 'std')].iloc[k]:.3g}" if count > 1 else "one seed",
             )
         changes = per_decade_changes(n, means)
-        for k in range(len(changes) - 1):
-            report.check(
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratios = changes[1:] / changes[:-1]  # NaN where the rate does not change (0/0)
+        for k, ratio in enumerate(ratios):
+            label = (
                 f"{column} rate: change per decade of N, {n[k + 1]:.0f}–{n[k + 2]:.0f} over "
-                f"{n[k]:.0f}–{n[k + 1]:.0f}",
-                changes[k + 1] / changes[k],
-                0.0,
-                1.0,
-                "",
-                "a converging method's error ∝ N^-p (p > 0) changes less per decade at larger N",
+                f"{n[k]:.0f}–{n[k + 1]:.0f}"
             )
+            why = "a converging method's error ∝ N^-p (p > 0) changes less per decade at larger N"
+            if full:
+                report.check(label, ratio, 0.0, 1.0, "", why)
+            else:
+                number_or_note(report, label, ratio, "", "short runs: seed noise", "no change")
     figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     for axis, column, label in (
         (left, "migration", "migration rate [AU/yr]"),
@@ -400,6 +469,14 @@ def study_disk_mass(report: Report, runs: list[RunData]) -> None:
     line = fit_line(mass, rate)
     report.number("slope d(da/dt)/dM_D", line.slope, "AU/yr/Msun", f"± {line.slope_error:.2g}")
     report.number("intercept", line.intercept, "AU/yr", f"± {line.intercept_error:.2g}")
+    accretion = fit_line(mass, np.array([d.summary["accretion_rate_msun_per_yr"] for d in runs]))
+    report.number(
+        "slope d(dM_p/dt)/dM_D",
+        accretion.slope,
+        "1/yr",
+        f"± {accretion.slope_error:.2g} (bootstrap); intercept {accretion.intercept:.3g} ± "
+        f"{accretion.intercept_error:.2g} Msun/yr; the accretion rate has no linear theory",
+    )
     report.check(
         "intercept over its bootstrap error",
         line.intercept / line.intercept_error,
@@ -467,6 +544,14 @@ def study_planet_mass(report: Report, runs: list[RunData]) -> None:
         )
         if exponent:
             report.number(f"M_D = {disk:g}: its bootstrap error", exponent.slope_error)
+        migration = fit_line(planet, means["migration"].to_numpy())
+        report.number(
+            f"M_D = {disk:g}: slope d(da/dt)/dM_p",
+            migration.slope,
+            "AU/yr/M_Jup",
+            f"± {migration.slope_error:.2g} (bootstrap), intercept {migration.intercept:.3g} ± "
+            f"{migration.intercept_error:.2g} AU/yr: type I gives da/dt ∝ M_p, a gap slows it",
+        )
         left.plot(planet, means["migration"], "o-", label=f"M_D = {disk:g}")
         right.plot(planet, means["accretion"], "o-", label=f"M_D = {disk:g}")
     for axis, label in ((left, "da/dt [AU/yr]"), (right, "dM_p/dt [Msun/yr]")):
@@ -517,13 +602,6 @@ def study_physics_modes(report: Report, runs: list[RunData]) -> None:
     history_figure(report, runs, "physics_modes", "2D/3D and self-gravity off/on at 2e4")
 
 
-def clump_density(run: RunFile) -> float:
-    """Peak density a clump needs (Msun/AU³): the Hill density 9 M_*/(4π R³) at the
-    disk's outer edge, the lowest at which gas anywhere in the disk is tidally
-    bound; the Hill iteration then requires each member to exceed it at the clump."""
-    return 9.0 * run.star.mass_msun / (4.0 * math.pi * run.disk.r_out_au**3)
-
-
 def fragmentation_threshold(q_values: np.ndarray, fragmented: np.ndarray) -> float:
     """The Q between the largest that fragmented and the smallest stable one
     above it (their midpoint); NaN unless the runs bracket it with every run
@@ -538,36 +616,69 @@ def fragmentation_threshold(q_values: np.ndarray, fragmented: np.ndarray) -> flo
     return 0.5 * (q[last] + q[last + 1])
 
 
-def study_fragmentation(report: Report, suite_runs: list[tuple[str, RunFile, Path]]) -> None:
-    q_values, counts = [], []
-    for name, run_file, directory in suite_runs:
-        files = sorted((directory / "snapshots").glob("*.h5"))
-        last = Snapshot.load(files[-1])
-        clumps = find_clumps(last, clump_density(run_file))
-        q_values.append(run_file.initial_conditions.toomre_q_min)
-        counts.append(len(clumps))
+def study_fragmentation(report: Report, runs: list[RunData], full: bool = True) -> None:
+    """Clumps against the disk's minimum Toomre Q, from each planet-free run's
+    analysis (summary.json: its clumps, SPEC §8.6): the count in the last
+    snapshot, when the first formed, and the Q below which the disk breaks up
+    (a check at the full size; the small runs are far shorter than an orbit at
+    R_out, too short to fragment)."""
+    q_values, counts, first_times = [], [], []
+    for data in runs:
+        s, q = data.summary, data.run.initial_conditions.toomre_q_min
+        q_values.append(q)
+        counts.append(s["clumps"])
+        first = s["first_clump_time_years"]
+        first_times.append(math.nan if first is None else first)
         report.number(
-            f"{name}: bound clumps at t = {last.time_years:.0f} yr",
-            len(clumps),
+            f"{data.name}: bound clumps at t = {s['time_years'][1]:.0f} yr",
+            s["clumps"],
             "",
-            f"SPEC §8.6, peak density above the Hill density at R_out "
-            f"({clump_density(run_file):.3g} Msun/AU³), ≥ 10 members",
+            f"SPEC §8.6, peak density above {s['clump_density_msun_per_au3']:.3g} Msun/AU³ "
+            f"({s['clump_density_kind']}), ≥ 10 members; {s['clumps_formed']} formed in the run",
         )
-    q, n = np.array(q_values), np.array(counts)
+        number_or_note(
+            report,
+            f"{data.name}: first clump formed",
+            first_times[-1],
+            "yr",
+            "the first snapshot holding a bound clump",
+            "none formed",
+        )
+        number_or_note(
+            report,
+            f"{data.name}: minimum Toomre Q of the initial disk",
+            math.nan if s["toomre_q_min_initial"] is None else s["toomre_q_min_initial"],
+            "",
+            f"measured in rings (SPEC §8.4); the run file's Q_min (at R_out) is {q:g}",
+            "no ring holds gas",
+        )
+    q, n = np.array(q_values, dtype=float), np.array(counts)
     threshold = fragmentation_threshold(q, n > 0)
-    report.check(
-        "fragmentation threshold Q_min",
-        threshold,
-        *FRAGMENTATION_Q,
-        "",
-        "between Toomre's Q = 1 (axisymmetric collapse) and ≈ 1.7, above which a local "
-        "isothermal disk grows no non-axisymmetric mode (Durisen et al. 2007; Mayer et al. "
-        "2004: fragmentation below ≈ 1.4); NaN when the runs do not bracket one threshold",
-    )
-    figure, axis = plt.subplots(figsize=(6.4, 4.0))
-    axis.plot(q, n, "o-")
-    axis.set_xlabel("Q_min (at R_out)")
-    axis.set_ylabel("bound clumps in the last snapshot")
+    label = "fragmentation threshold Q_min"
+    if full:
+        report.check(
+            label,
+            threshold,
+            *FRAGMENTATION_Q,
+            "",
+            "between Toomre's Q = 1 (axisymmetric collapse) and ≈ 1.7, above which a local "
+            "isothermal disk grows no non-axisymmetric mode (Durisen et al. 2007; Mayer et al. "
+            "2004: fragmentation below ≈ 1.4); NaN when the runs do not bracket one threshold",
+        )
+    else:
+        period = runs[0].run.disk.r_out_au ** 1.5 / math.sqrt(runs[0].run.star.mass_msun)
+        short = (
+            f"{runs[0].run.t_end_years:g} yr is {runs[0].run.t_end_years / period:.2g} of an "
+            f"orbit at R_out ({period:.0f} yr): too short to fragment"
+        )
+        number_or_note(report, label, threshold, "", short, f"none bracketed ({short})")
+    order = np.argsort(q)
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 6.0))
+    top.plot(q[order], n[order], "o-")
+    top.set_ylabel("bound clumps in the last snapshot")
+    bottom.plot(q[order], np.array(first_times)[order], "o-")
+    bottom.set_ylabel("first clump formed [yr]")
+    bottom.set_xlabel("Q_min (at R_out)")
     report.figure(figure, "fragmentation", "Clumps against the disk's minimum Toomre Q")
 
 
@@ -579,6 +690,7 @@ STUDY_FUNCTIONS: dict[str, Callable[[Report, list[RunData]], None]] = {
     "planet_mass": study_planet_mass,
     "seeds": study_seeds,
     "physics_modes": study_physics_modes,
+    "fragmentation": study_fragmentation,
 }
 
 
@@ -593,8 +705,9 @@ def read_suite_table(directory: Path) -> pd.DataFrame | None:
     return None
 
 
-def full_study(report: Report, study: str, suites: Path) -> None:
-    """One study from its finished suite: every run complete, then its checks."""
+def full_study(report: Report, study: str, suites: Path, full: bool = True) -> None:
+    """One study from its finished suite (``suites``/STEM.toml; at the small sizes
+    the small form ``small_suite`` wrote): every run complete, then its checks."""
     stem, title = STUDIES[study]
     path = suites / f"{stem}.toml"
     suite = load_suite(path)
@@ -605,16 +718,7 @@ def full_study(report: Report, study: str, suites: Path) -> None:
         report.text(f"No table in {suite.directory}: the suite has not been run (`{command}`).")
         table = pd.DataFrame({"name": [], "status": []})
     status = dict(zip(table["name"], table["status"], strict=True))
-    if study == "fragmentation":  # no planet: the analysis step fails, the integration finished
-        reached = dict(zip(table["name"], table.get("time_reached_years", []), strict=False))
-        done = [
-            r
-            for r in suite.runs
-            if status.get(r.name) in (*COMPLETE, FAILED)
-            and (reached.get(r.name) or 0.0) >= r.run.t_end_years - 1e-9
-        ]
-    else:
-        done = [r for r in suite.runs if status.get(r.name) in COMPLETE]
+    done = [r for r in suite.runs if status.get(r.name) in COMPLETE]
     report.check(
         f"{study}: runs complete, of {len(suite.runs)}",
         len(done) / len(suite.runs),
@@ -626,10 +730,62 @@ def full_study(report: Report, study: str, suites: Path) -> None:
     if not done:
         return
     report.text(f"Suite {path.name}: {len(done)} runs read from {suite.directory}.")
-    if study == "fragmentation":
-        study_fragmentation(report, [(r.name, r.run, r.run_dir) for r in done])
+    runs = [load_run(r.name, r.run, r.run_dir) for r in done]
+    if full:
+        STUDY_FUNCTIONS[study](report, runs)
     else:
-        STUDY_FUNCTIONS[study](report, [load_run(r.name, r.run, r.run_dir) for r in done])
+        SMALL_FUNCTIONS[study](report, runs, full=False)
+
+
+def one_per_n(runs: list[SuiteRun]) -> list[SuiteRun]:
+    """The first run (seed) at each number of particles."""
+    firsts: dict[int, SuiteRun] = {}
+    for r in runs:
+        firsts.setdefault(r.run.initial_conditions.n_particles, r)
+    return list(firsts.values())
+
+
+def the_ends(runs: list[SuiteRun]) -> list[SuiteRun]:
+    """The first and the last run."""
+    return [runs[0], runs[-1]]
+
+
+def every_run(runs: list[SuiteRun]) -> list[SuiteRun]:
+    return runs
+
+
+#: The small forms of two studies, made from their suite files (the one source of
+#: their ladders of N, seeds and Q): per size, the factor on each run's N, the end
+#: time (yr) and which of the suite's runs are made.
+SMALL_SUITES: dict[str, dict[str, tuple[float, float, Callable]]] = {
+    "resolution": {"tiny": (1 / 40, 5.1, one_per_n), "quick": (1 / 10, 25.5, every_run)},
+    "fragmentation": {"tiny": (1 / 20, 5.1, the_ends), "quick": (1 / 10, 25.5, every_run)},
+}
+#: The studies with a small form, and the function each small form's runs go to.
+SMALL_FUNCTIONS = {"resolution": study_resolution, "fragmentation": study_fragmentation}
+SMALL_STUDIES = ("standard", *SMALL_SUITES)
+
+
+def small_suite(study: str, size: str, source: Path, folder: Path) -> Path:
+    """Writes the small form of a study's suite (source/STEM.toml) to folder/STEM.toml:
+    the chosen runs of the suite, zipped, each with its N scaled and the size's
+    end time; returns its path."""
+    stem, _title = STUDIES[study]
+    suite = load_suite(source / f"{stem}.toml")
+    scale, t_end, choose = SMALL_SUITES[study][size]
+    chosen = choose(suite.runs)
+    axes = {axis: [r.parameters[axis] for r in chosen] for axis in suite.axes}
+    axes["initial_conditions.n_particles"] = [
+        round(r.run.initial_conditions.n_particles * scale) for r in chosen
+    ]
+    axes["t_end_years"] = [t_end] * len(chosen)
+    base = (suite.path.parent / suite.spec.base).resolve()
+    lines = [f"name = {json.dumps(suite.spec.name)}", f"base = {json.dumps(str(base))}"]
+    lines += ['combine = "zip"', "[axes]"]
+    lines += [f"{json.dumps(axis)} = {json.dumps(values)}" for axis, values in axes.items()]
+    path = folder / f"{stem}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
 
 
 def small_runs(
@@ -655,9 +811,27 @@ def small_runs(
     return runs
 
 
+def small_standard(report: Report, size: str, folder: Path, threads: int | None) -> None:
+    """The standard case at a small size, run here, held to what holds at any resolution."""
+    n, t_end, seeds = SIZES[size]
+    report.text("## The standard case")
+    report.text(
+        f"The standard case at N = {n} for {t_end:g} yr ({orbits_at_planet(t_end):.2f} "
+        f"orbits at 5.2 AU), seeds {seeds}, run here."
+    )
+    runs = small_runs(size, folder, threads)
+    for data in runs:
+        hold_run(report, data, check_pull=False)
+    seed_scatter(report, runs, full=False)
+    torque_signs(report, runs, checked=size == "quick")
+    history_figure(
+        report, runs, "small", f"The standard case at N = {n}: a, M_p and the budget rate"
+    )
+
+
 def main(argv: list[str] | None = None) -> Report:
     pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--study", choices=STUDIES, nargs="+", default=list(STUDIES))
+    pre.add_argument("--study", choices=STUDIES, nargs="+")
     pre.add_argument("--suites", type=Path, default=SUITES, help="folder of the suite files")
     known, rest = pre.parse_known_args(argv)
     args = arguments(__doc__.splitlines()[0], rest)
@@ -665,24 +839,30 @@ def main(argv: list[str] | None = None) -> Report:
         "studies", "Why the planet migrates: the studies of issue 29", args.size, args.out
     )
     if args.size == "full":
-        for study in known.study:
+        for study in known.study or STUDIES:
             full_study(report, study, known.suites)
     else:
-        n, t_end, seeds = SIZES[args.size]
         report.text(
-            f"The standard case at N = {n} for {t_end:g} yr ({orbits_at_planet(t_end):.2f} "
-            f"orbits at 5.2 AU), seeds {seeds}, run here; the studies themselves need the "
+            f"The small ({args.size}) forms of the studies, run here: the standard case, "
+            "and the resolution and fragmentation suites with fewer particles and a short end "
+            "time; each held to what holds at any resolution. The studies themselves need the "
             "full size (finished suites, docs/validation.md)."
         )
         with tempfile.TemporaryDirectory() as folder:
-            runs = small_runs(args.size, Path(folder), args.threads)
-            for data in runs:
-                hold_run(report, data, check_pull=False)
-            seed_scatter(report, runs, full=False)
-            history_figure(
-                report, runs, "small", f"The standard case at N = {n}: a, M_p and the budget rate"
-            )
-    report.write("python validation/studies.py")
+            for study in known.study or SMALL_STUDIES:
+                place = Path(folder) / study
+                place.mkdir()
+                if study == "standard":
+                    small_standard(report, args.size, place, args.threads)
+                elif study in SMALL_SUITES:
+                    suite = small_suite(study, args.size, known.suites, place)
+                    run_suite(suite, workers=2, threads_per_run=1, progress=False)
+                    full_study(report, study, place, full=False)
+                else:
+                    report.text(f"## {STUDIES[study][1]}")
+                    report.text(f"No small form: `--study {study}` needs `--size full`.")
+    chosen = f" --study {' '.join(known.study)}" if known.study else ""
+    report.write(f"python validation/studies.py{chosen}")
     return report
 
 

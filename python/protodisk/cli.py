@@ -208,7 +208,7 @@ def _report_finished(job: Run) -> int:
     summary = job.directory.analysis / "summary.json"
     if not summary.is_file():  # the analysis after the run was cut short: make it now
         snapshots = list(job.directory.snapshots.glob("*.h5"))
-        if job.snapshot().count("planets") and len(snapshots) >= 3:
+        if len(snapshots) >= 3:
             from protodisk.analysis.report import analyze_run
 
             analyze_run(job.run_dir)
@@ -286,12 +286,12 @@ def _advance(job: Run, t_end_years: float, quiet: bool, walltime_s: float | None
         image, scale_bar=True, colorbar=True, title=f"t = {last.time_years:.4g} yr"
     )
     snapshots = len(list(job.directory.snapshots.glob("*.h5")))
-    if last.count("planets") and snapshots >= 3:
+    if snapshots >= 3:
         report = analyze_run(run_dir)
         print(report.sentence())
         print(f"Figures and summary in {report.directory}/, image {image}.")
     else:
-        print(f"Image {image} (rates need a planet and at least 3 snapshots).")
+        print(f"Image {image} (the analysis needs at least 3 snapshots).")
     return 0
 
 

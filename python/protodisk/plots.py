@@ -206,9 +206,15 @@ def rate_against_axis_figure(
 
 
 def _regime_colours() -> dict[str, str]:
-    from protodisk.analysis.regimes import GAP, TRIGGERED, TYPE_I, UNSTABLE
+    from protodisk.analysis.regimes import GAP, STABLE, TRIGGERED, TYPE_I, UNSTABLE
 
-    return {TYPE_I: "tab:blue", GAP: "tab:green", TRIGGERED: "tab:orange", UNSTABLE: "tab:red"}
+    return {
+        TYPE_I: "tab:blue",
+        GAP: "tab:green",
+        TRIGGERED: "tab:orange",
+        UNSTABLE: "tab:red",
+        STABLE: "tab:purple",
+    }
 
 
 def classification_map_figure(table: object, x: str, y: str, path: str | Path) -> Path:

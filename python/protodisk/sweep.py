@@ -306,10 +306,11 @@ def execute_run(run_json: str, threads: int) -> dict:
 
 
 def analysis_row(run_dir: Path) -> dict:
-    """A finished run's summary (analysis/summary.json) with Toomre Q at its planet."""
+    """A finished run's summary (analysis/summary.json) with Toomre Q at its planet
+    (None without a planet, like every planet column of a run without one)."""
     summary = json.loads((run_dir / "analysis" / "summary.json").read_text())
     record = json.loads((run_dir / "run.json").read_text())
-    q_planets = record["metadata"].get("toomre_q_planets") or [math.nan]
+    q_planets = record["metadata"].get("toomre_q_planets") or [None]
     return {**summary, "toomre_q_planet": q_planets[0]}
 
 
@@ -335,6 +336,14 @@ SUMMARY_COLUMNS = (
     "jdot_accreted_msun_au2_per_yr2",
     "migration_rate_from_torque_au_per_yr",
     "migration_rate_from_budget_au_per_yr",
+    # A run without planets (analysed as a disk: protodisk.analysis.report), whose
+    # planet columns above are empty (None; NaN once read as numbers).
+    "disk_mass_msun",
+    "toomre_q_min_initial",
+    "toomre_q_min_final",
+    "clumps",
+    "clumps_formed",
+    "first_clump_time_years",
 )
 #: Columns on every row, failed or not, after the name and the axes.
 STATUS_COLUMNS = ("status", "error_type", "error", "time_reached_years", "wall_s")
@@ -504,9 +513,11 @@ def _execute(
 
 
 def _table(suite: Suite, rows: list[dict]) -> pd.DataFrame:
-    """The rows as a table, sorted by name, with the name, axes and status columns first."""
+    """The rows as a table, sorted by name, with the name, axes and status columns
+    first; a summary column that no row has (the planet's, in a suite of runs
+    without planets) is there, empty (None)."""
     table = pd.DataFrame(rows)
-    for column in STATUS_COLUMNS:
+    for column in (*STATUS_COLUMNS, *SUMMARY_COLUMNS):
         if column not in table.columns:
             table[column] = None
     first = ["name", *suite.axes, *STATUS_COLUMNS]
@@ -579,11 +590,7 @@ def write_report(suite: Suite, table: pd.DataFrame) -> list[Path]:
         table.to_csv(temporary, index=False)
     complete = table[table["status"].isin(COMPLETE)]
     complete = complete.astype(
-        {
-            c: float
-            for c in SUMMARY_COLUMNS
-            if "rate" in c or "torque" in c or "jdot" in c or c == "toomre_q_planet"
-        }
+        {c: float for c in SUMMARY_COLUMNS if c not in ("fit_window_kind", "classification")}
     )
     figures: list[Path] = []
     if complete.empty:
@@ -595,6 +602,8 @@ def write_report(suite: Suite, table: pd.DataFrame) -> list[Path]:
             ("migration_rate_au_per_yr", "migration rate [AU/yr]"),
             ("accretion_rate_msun_per_yr", "accretion rate [Msun/yr]"),
         ):
+            if not np.isfinite(complete[rate]).any():  # no planets: no rates
+                continue
             target = suite.directory / f"{rate.split('_rate')[0]}_vs_{_slug(axis)}.png"
             plots.rate_against_axis_figure(complete, axis, rate, label, target)
             figures.append(target)

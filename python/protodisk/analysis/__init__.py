@@ -1,8 +1,14 @@
 """Planet and disk analysis (SPEC §8)."""
 
 from protodisk.analysis.clumps import Clump, Merger, Track, find_clumps, track_clumps
+from protodisk.analysis.fragmentation import (
+    ClumpHistory,
+    clump_history,
+    default_clump_density,
+    hill_density,
+)
 from protodisk.analysis.history import planet_history
-from protodisk.analysis.orbit import Orbit, orbital_elements, planet_orbit
+from protodisk.analysis.orbit import Orbit, is_fixed_orbit, orbital_elements, planet_orbit
 from protodisk.analysis.planet import Envelope, captured_envelope, hill_members, members_to_be
 from protodisk.analysis.profiles import (
     fourier_modes,
@@ -25,11 +31,13 @@ from protodisk.analysis.rates import (
 )
 from protodisk.analysis.regimes import (
     GAP,
+    STABLE,
     TRIGGERED,
     TYPE_I,
     UNSTABLE,
     Gap,
     classify,
+    classify_disk,
     effective_potential,
     gap_depth,
     gap_opening,
@@ -60,6 +68,7 @@ from protodisk.analysis.torque import (
 
 __all__ = [
     "GAP",
+    "STABLE",
     "TRIGGERED",
     "TYPE_I",
     "UNSTABLE",
@@ -69,6 +78,11 @@ __all__ = [
     "Merger",
     "Track",
     "classify",
+    "classify_disk",
+    "ClumpHistory",
+    "clump_history",
+    "default_clump_density",
+    "hill_density",
     "effective_potential",
     "find_clumps",
     "gap_depth",
@@ -79,6 +93,7 @@ __all__ = [
     "members_to_be",
     "track_clumps",
     "Orbit",
+    "is_fixed_orbit",
     "LineFit",
     "Rate",
     "Rates",

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from protodisk import units
 from protodisk.analysis.orbit import orbital_elements
-from protodisk.analysis.planet import Envelope, gas_density, hill_members
+from protodisk.analysis.planet import Envelope, GasById, gas_density, hill_iteration
+from protodisk.ic.disk import hill_radius
 
 #: A clump needs at least this many member particles.
 MIN_MEMBERS = 10
@@ -31,22 +33,27 @@ def find_clumps(
     densest first; gas already in a clump cannot seed or join another."""
     gas = snapshot.gas
     rho = gas_density(snapshot)
-    taken = np.zeros(len(rho), dtype=bool)
+    sorted_gas = GasById.of(snapshot, rho, indexed=True)
+    rank = np.empty(len(rho), dtype=np.intp)
+    rank[sorted_gas.by_id] = np.arange(len(rho))
+    taken = np.zeros(len(rho), dtype=bool)  # in the order of sorted_gas
     star = snapshot.star
     clumps = []
     order = np.lexsort((gas["id"], -rho))  # densest first, ties by id
-    for k in order:
-        if rho[k] <= density_threshold:
-            break
-        if taken[k]:
+    order = order[rho[order] > density_threshold]
+    alone = _alone(sorted_gas, gas["mass"][order], gas["pos"][order])
+    for k, lone in zip(order, alone, strict=True):
+        if taken[rank[k]]:
             continue
-        envelope = hill_members(
-            snapshot, gas["mass"][k], gas["pos"][k], gas["vel"][k], rho, exclude=taken
+        if lone:  # no members, whatever the gas taken so far
+            taken[rank[k]] = True
+            continue
+        envelope, members = hill_iteration(
+            sorted_gas, gas["mass"][k], gas["pos"][k], gas["vel"][k], exclude=taken
         )
-        joined = np.isin(gas["id"], envelope.member_ids)
-        taken |= joined
-        taken[k] = True
-        if len(envelope.member_ids) < min_members:
+        taken[members] = True
+        taken[rank[k]] = True
+        if len(members) < min_members:
             continue
         orbit = orbital_elements(
             envelope.centre_au - star["pos"][0],
@@ -55,6 +62,26 @@ def find_clumps(
         )
         clumps.append(Clump(envelope, orbit.a_au, orbit.eccentricity))
     return clumps
+
+
+def _alone(gas: GasById, seed_mass: np.ndarray, seed_pos: np.ndarray) -> np.ndarray:
+    """Which seeds surely gather no gas in the first step of the Hill iteration
+    (no particle within their r_H denser than their ρ_H, with a margin for the
+    rounding of this vectorised form), and so end it with no members: in a
+    smooth disk most particles above the threshold, each otherwise a Python
+    loop of its own."""
+    distance = np.linalg.norm(seed_pos - gas.star_pos, axis=1)
+    hill = hill_radius(distance, seed_mass, gas.star_mass) * (1.0 + 1e-6)
+    hill_density = 9.0 * gas.star_mass / (4.0 * math.pi * distance**3) * (1.0 - 1e-6)
+    found = gas.tree.query_ball_point(seed_pos, hill)
+    lengths = np.fromiter(map(len, found), dtype=np.intp, count=len(found))
+    if lengths.sum() == 0:
+        return np.ones(len(found), dtype=bool)
+    near = np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
+    owner = np.repeat(np.arange(len(found)), lengths)
+    close = np.linalg.norm(gas.pos[near] - seed_pos[owner], axis=1) < hill[owner]
+    joins = close & (gas.rho[near] > hill_density[owner])
+    return np.bincount(owner[joins], minlength=len(found)) == 0
 
 
 @dataclass

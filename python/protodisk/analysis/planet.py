@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from protodisk import sph
 from protodisk.ic.disk import hill_radius
@@ -41,6 +42,93 @@ def gas_density(snapshot: object) -> np.ndarray:
     return sph.density(snapshot.gas["pos"], snapshot.gas["mass"])[0]
 
 
+@dataclass(frozen=True, eq=False)
+class GasById:
+    """A snapshot's gas sorted by id, as the Hill iteration sums it (so that its
+    results do not depend on the order of the particles), with the star; with
+    a k-d tree of the positions when ``indexed``, so that an iteration around
+    a small seed looks only at the gas near it (``find_clumps`` runs one per
+    density peak)."""
+
+    by_id: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    mass: np.ndarray
+    ids: np.ndarray
+    rho: np.ndarray
+    star_pos: np.ndarray
+    star_mass: float
+    tree: cKDTree | None
+
+    @classmethod
+    def of(cls, snapshot: object, rho: np.ndarray | None = None, indexed: bool = False) -> GasById:
+        """The gas of ``snapshot`` by id; ``rho`` its SPH densities in the snapshot's order."""
+        gas = snapshot.gas
+        by_id = np.argsort(gas["id"], kind="stable")
+        pos = gas["pos"][by_id]
+        return cls(
+            by_id,
+            pos,
+            gas["vel"][by_id],
+            gas["mass"][by_id],
+            gas["id"][by_id],
+            (gas_density(snapshot) if rho is None else rho)[by_id],
+            snapshot.star["pos"][0],
+            snapshot.star["mass"][0],
+            cKDTree(pos) if indexed else None,
+        )
+
+    def near(self, centre: np.ndarray, radius: float) -> np.ndarray:
+        """Ascending indices (into the sorted gas) of every particle within
+        ``radius`` of ``centre``, and possibly a few just beyond it."""
+        if self.tree is None:
+            return np.arange(len(self.ids))
+        # The tree rounds its distances its own way: a margin keeps every particle
+        # that the iteration's own distance test puts inside.
+        found = self.tree.query_ball_point(centre, radius * (1.0 + 1e-9))
+        return np.sort(np.asarray(found, dtype=np.intp))
+
+
+def hill_iteration(
+    gas: GasById,
+    seed_mass: float,
+    seed_pos: np.ndarray,
+    seed_vel: np.ndarray,
+    exclude: np.ndarray | None = None,
+) -> tuple[Envelope, np.ndarray]:
+    """The Hill iteration of SPEC §8.2 around a seed (see ``hill_members``);
+    ``exclude`` masks the sorted gas that may not join. Returns the envelope
+    and its members' indices into the sorted gas, ascending."""
+    centre, velocity = np.asarray(seed_pos, dtype=float), np.asarray(seed_vel, dtype=float)
+    members = np.empty(0, dtype=np.intp)
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        total = seed_mass + gas.mass[members].sum()
+        distance = np.linalg.norm(centre - gas.star_pos)
+        hill = hill_radius(distance, total, gas.star_mass)
+        hill_density = 9.0 * gas.star_mass / (4.0 * math.pi * distance**3)
+        near = gas.near(centre, hill)
+        inside = near[np.linalg.norm(gas.pos[near] - centre, axis=1) < hill]
+        dense = gas.rho[inside] > hill_density
+        if exclude is not None:
+            dense &= ~exclude[inside]
+        new_members = inside[dense]
+        if iteration > 1 and np.array_equal(new_members, members):
+            envelope = Envelope(
+                float(total), centre, velocity, float(hill), gas.ids[members], iteration
+            )
+            return envelope, members
+        members = new_members
+        m = gas.mass[members]
+        total = seed_mass + m.sum()
+        centre = (
+            seed_mass * np.asarray(seed_pos) + (m[:, None] * gas.pos[members]).sum(axis=0)
+        ) / total
+        velocity = (
+            seed_mass * np.asarray(seed_vel) + (m[:, None] * gas.vel[members]).sum(axis=0)
+        ) / total
+    raise RuntimeError(f"Hill iteration did not converge in {MAX_ITERATIONS} iterations")
+
+
 def hill_members(
     snapshot: object,
     seed_mass: float,
@@ -55,33 +143,9 @@ def hill_members(
     until the member set no longer changes. ``exclude`` masks gas (by the
     snapshot's order) that may not join. Sums run over members sorted by id,
     so the result does not depend on the order of the particles."""
-    star_pos, star_mass = snapshot.star["pos"][0], snapshot.star["mass"][0]
-    gas = snapshot.gas
-    by_id = np.argsort(gas["id"], kind="stable")
-    pos, vel, mass, ids = gas["pos"][by_id], gas["vel"][by_id], gas["mass"][by_id], gas["id"][by_id]
-    rho = (gas_density(snapshot) if rho is None else rho)[by_id]
-    allowed = np.ones(len(ids), dtype=bool) if exclude is None else ~exclude[by_id]
-    centre, velocity = np.asarray(seed_pos, dtype=float), np.asarray(seed_vel, dtype=float)
-    members = np.zeros(len(ids), dtype=bool)
-    for iteration in range(1, MAX_ITERATIONS + 1):
-        total = seed_mass + mass[members].sum()
-        distance = np.linalg.norm(centre - star_pos)
-        hill = hill_radius(distance, total, star_mass)
-        hill_density = 9.0 * star_mass / (4.0 * math.pi * distance**3)
-        inside = np.linalg.norm(pos - centre, axis=1) < hill
-        new_members = inside & (rho > hill_density) & allowed
-        if iteration > 1 and np.array_equal(new_members, members):
-            return Envelope(float(total), centre, velocity, float(hill), ids[members], iteration)
-        members = new_members
-        m = mass[members]
-        total = seed_mass + m.sum()
-        centre = (
-            seed_mass * np.asarray(seed_pos) + (m[:, None] * pos[members]).sum(axis=0)
-        ) / total
-        velocity = (
-            seed_mass * np.asarray(seed_vel) + (m[:, None] * vel[members]).sum(axis=0)
-        ) / total
-    raise RuntimeError(f"Hill iteration did not converge in {MAX_ITERATIONS} iterations")
+    gas = GasById.of(snapshot, rho)
+    excluded = None if exclude is None else exclude[gas.by_id]
+    return hill_iteration(gas, seed_mass, seed_pos, seed_vel, excluded)[0]
 
 
 def captured_envelope(snapshot: object, planet: int = 0) -> Envelope:

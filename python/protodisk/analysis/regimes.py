@@ -8,11 +8,12 @@ import numpy as np
 
 from protodisk.analysis.rates import fit_rate
 
-TYPE_I, GAP, TRIGGERED, UNSTABLE = (
+TYPE_I, GAP, TRIGGERED, UNSTABLE, STABLE = (
     "Type I migration",
     "gap formation",
     "planet-triggered fragmentation",
     "unstable disk",
+    "stable disk",
 )
 
 
@@ -103,6 +104,12 @@ def classify(gap: Gap, clumps_exterior_to_planet: int, clumps_in_planet_free_twi
     if gap.opened:
         return GAP
     return TYPE_I
+
+
+def classify_disk(clumps_formed: int) -> str:
+    """The regime of a run without planets: an unstable disk when any bound clump
+    formed in it (the planet-free twin of SPEC §8.8), else a stable disk."""
+    return UNSTABLE if clumps_formed > 0 else STABLE
 
 
 def l4_jacobi_constant(mass_ratio: float) -> float:

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from protodisk import analysis, plots, units
+from protodisk.analysis.fragmentation import clump_history, default_clump_density
 from protodisk.atomic import atomic_path, write_text
 from protodisk.errors import InputFileError, UsageError
 from protodisk.snapshot import Snapshot
@@ -27,6 +28,10 @@ MIN_SNAPSHOTS = 3
 WINDOW_GIVEN = "given window"
 WINDOW_WHOLE_RUN = "whole run"
 WINDOW_TRAILING = "automatic trailing window"
+
+#: summary.json's "clump_density_kind" of a run without planets.
+CLUMP_DENSITY_GIVEN = "given"
+CLUMP_DENSITY_HILL = "Hill density at the disk's outer edge"
 
 #: Width of the radial bins of the torque density dΓ/dR, AU.
 TORQUE_DENSITY_BIN_AU = 0.1
@@ -51,8 +56,11 @@ class RunReport:
     directory: Path
 
     def sentence(self) -> str:
-        """The rates, the fit window, the linear-theory rate and the gap, in one sentence."""
+        """The rates, the fit window, the linear-theory rate and the gap, in one
+        sentence; for a run without a planet, its clumps and Toomre Q."""
         s = self.summary
+        if s["planet"] is None:
+            return _disk_sentence(s)
         window = s["fit_window_years"]
         gap = f"gap opened at {s['gap_time_years']:.3g} yr" if s["gap_opened"] else "no gap"
         theory = s["linear_theory_migration_rate_au_per_yr"]
@@ -71,6 +79,26 @@ class RunReport:
             f"{s['accretion_fit_window_years'][1]:.3g} yr ({s['accretion_fit_window_kind']}); "
             f"{gap}."
         )
+
+
+def _disk_sentence(s: dict) -> str:
+    first = s["first_clump_time_years"]
+    formed = (
+        f"{s['clumps_formed']} formed, the first at {first:.3g} yr"
+        if first is not None
+        else "none formed"
+    )
+    q = [_q_text(s[k]) for k in ("toomre_q_min_initial", "toomre_q_min_final")]
+    return (
+        f"No planet (a disk analysis, no rates): {s['clumps']} bound clump(s) at "
+        f"t = {s['time_years'][1]:.4g} yr ({formed}), "
+        f"peaks above {s['clump_density_msun_per_au3']:.3g} Msun/AU^3; Toomre Q_min {q[0]} at "
+        f"t = {s['time_years'][0]:.4g} yr, {q[1]} at the end; {s['classification']}."
+    )
+
+
+def _q_text(q: float | None) -> str:
+    return "n/a" if q is None else f"{q:.3g}"
 
 
 def _rate_text(rate: float | None) -> str:
@@ -132,9 +160,10 @@ def check_source(
 
     Raises:
         UsageError: ``run`` is not a directory (e.g. a lone snapshot file),
-            ``planet`` is not one of the planets present, the window is not
-            two finite years start < end holding at least 3 snapshots, or the
-            clump density is not finite and > 0 (Msun/AU³).
+            ``planet`` is not one of the planets present (0 is the only index
+            a run without planets takes), a window is given for a run without
+            planets or is not two finite years start < end holding at least 3
+            snapshots, or the clump density is not finite and > 0 (Msun/AU³).
         InputFileError: fewer than 3 snapshots, or a snapshot that cannot be read.
     """
     run = Path(run)
@@ -153,12 +182,19 @@ def check_source(
         raise UsageError(f"planet = {planet!r}: expected a whole number (the planet's index)")
     first = _load(files[0])
     count = first.count("planets")
-    if not 0 <= planet < count:
+    if count == 0 and planet != 0:
+        raise UsageError(
+            f"planet = {planet}: {files[0]} has no planets (a run without planets is "
+            "analysed as a disk: leave the planet out)"
+        )
+    if count and not 0 <= planet < count:
         raise UsageError(
             f"planet = {planet}: {files[0]} has {count} planet(s) "
             f"(expected an index from 0 to {count - 1})"
-            if count
-            else f"planet = {planet}: {files[0]} has no planets (the analysis follows a planet)"
+        )
+    if count == 0 and window_years is not None:
+        raise UsageError(
+            f"window = {tuple(window_years)!r}: {files[0]} has no planets, so no rates to fit"
         )
     if clump_density is not None and not (math.isfinite(clump_density) and clump_density > 0):
         raise UsageError(
@@ -196,12 +232,17 @@ def analyze_run(
 ) -> RunReport:
     """Analyses a run directory (or a folder of snapshots) and writes the results.
 
+    A run without planets is analysed as a disk (``_analyze_disk``): its clumps
+    and Toomre Q, no planet and no rates (summary "planet" is null).
+
     Args:
         run: run directory, its snapshots/ folder, or a folder of *.h5 (at least 3).
         planet: index of the planet analysed.
         window_years: (start, end) of the rate fit in years; detected when None
             (the longest trailing straight stretch, possibly the whole run).
-        clump_density: find and track clumps denser than this (Msun/AU³) when given.
+        clump_density: find and track clumps denser than this (Msun/AU³) when given
+            (always for a run without planets: by default the Hill density at the
+            disk's outer edge).
 
     Raises:
         UsageError, InputFileError: as ``check_source``, before anything is written.
@@ -209,13 +250,15 @@ def analyze_run(
     files = check_source(run, planet, window_years, clump_density)
     run = Path(run)
     out = run / "analysis"
+    first, last = _load(files[0]), _load(files[-1])
+    if first.count("planets") == 0:
+        return _analyze_disk(out, files, first, last, clump_density)
     history = analysis.planet_history(run, planet=planet)
     time = np.asarray(history["time_years"], dtype=float)
     window = tuple(float(v) for v in window_years) if window_years is not None else None
     rates = analysis.fit_rates(history, window)
     whole = analysis.fit_rates(history, (float(time[0]), float(time[-1])))
     gap = analysis.gap_opening(history)
-    first, last = _load(files[0]), _load(files[-1])
     try:
         theory = analysis.linear_theory(first, planet).as_dict()
     except ValueError as error:  # too little gas around the planet to fit Σ and T
@@ -226,22 +269,16 @@ def analyze_run(
         with h5py.File(temporary, "w") as f:
             for column in history.columns:
                 f[column] = history[column].to_numpy()
-    radius = np.hypot(*first.gas["pos"][:, :2].T)
-    edges = np.geomspace(max(0.5, radius.min()), radius.max(), 40)
-    profiles = [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
+    edges, profiles = _profiles(first, last)
     centres, q = analysis.toomre_q_profile(last, edges)
     modes = analysis.fourier_modes(last, edges)
     a_last = float(history["a_au"].iloc[-1])
     power = analysis.power_at_lindblad_resonances(modes, centres, a_last)
     exterior = 0
     if clump_density is not None:
-        found = [
-            (float(t), analysis.find_clumps(_load(f), clump_density))
-            for t, f in zip(history["time_years"], files, strict=True)
-        ]
-        tracks, _mergers = analysis.track_clumps(found)
-        exterior = sum(1 for c in found[-1][1] if c.a_au > a_last)
-        plots.clump_tracks_figure(tracks, out / "clumps.png")
+        clumps = clump_history(files, clump_density, _load)
+        exterior = sum(1 for c in clumps.found[-1][1] if c.a_au > a_last)
+        plots.clump_tracks_figure(clumps.tracks, out / "clumps.png")
     migration, accretion = rates.migration_au_per_yr, rates.accretion_msun_per_yr
     mass_msun = units.mjup_to_msun(np.asarray(history["mass_mjup"], dtype=float))
     sliding_migration = analysis.sliding_rates(time, np.asarray(history["a_au"], dtype=float))
@@ -290,11 +327,7 @@ def analyze_run(
         "final_a_au": a_last,
         "final_mass_mjup": float(history["mass_mjup"].iloc[-1]),
     }
-    width = max(len(k) for k in summary)
-    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    write_text(
-        out / "summary.txt", "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
-    )
+    _write_summary(out, summary)
     plots.history_figure(history, rates, out / "history.png")
     plots.profiles_figure(profiles, out / "surface_density.png")
     plots.toomre_figure(centres, q, out / "toomre_q.png")
@@ -305,3 +338,61 @@ def analyze_run(
         torque_radius, torque_density, a_last, migration.window, out / "torque_density.png"
     )
     return RunReport(summary, out)
+
+
+def _profiles(first: Snapshot, last: Snapshot) -> tuple[np.ndarray, list[tuple]]:
+    """Radial bin edges (AU) over the first snapshot's gas, and Σ(R) of the first
+    and last snapshots as ``plots.profiles_figure`` takes them."""
+    radius = np.hypot(*first.gas["pos"][:, :2].T)
+    edges = np.geomspace(max(0.5, radius.min()), radius.max(), 40)
+    return edges, [(s.time_years, *analysis.surface_density(s, edges)) for s in (first, last)]
+
+
+def _minimum(values: np.ndarray) -> float | None:
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.min()) if finite.size else None
+
+
+def _analyze_disk(
+    out: Path, files: list[Path], first: Snapshot, last: Snapshot, clump_density: float | None
+) -> RunReport:
+    """The analysis of a run without planets (SPEC §8.4, §8.6, §8.8): its clumps
+    in every snapshot (above ``clump_density``, by default the Hill density at
+    the disk's outer edge), Σ(R) and the minimum of Toomre Q(R) at the start and
+    the end; no planet, so no rates (the planet's keys are left out)."""
+    density = clump_density if clump_density is not None else default_clump_density(first)
+    clumps = clump_history(files, density, _load)
+    edges, profiles = _profiles(first, last)
+    centres, q_first = analysis.toomre_q_profile(first, edges)
+    _, q_last = analysis.toomre_q_profile(last, edges)
+    summary = {
+        "snapshots": len(files),
+        "planet": None,
+        "time_years": [float(first.time_years), float(last.time_years)],
+        "disk_mass_msun": float(first.gas["mass"].sum()),
+        "toomre_q_min_initial": _minimum(q_first),
+        "toomre_q_min_final": _minimum(q_last),
+        "clump_density_msun_per_au3": float(density),
+        "clump_density_kind": CLUMP_DENSITY_GIVEN
+        if clump_density is not None
+        else CLUMP_DENSITY_HILL,
+        "clumps": clumps.final_count,
+        "clumps_formed": len(clumps.tracks),
+        "clump_mergers": len(clumps.mergers),
+        "first_clump_time_years": clumps.first_clump_years,
+        "classification": analysis.classify_disk(len(clumps.tracks)),
+    }
+    _write_summary(out, summary)
+    plots.profiles_figure(profiles, out / "surface_density.png")
+    plots.toomre_figure(centres, q_last, out / "toomre_q.png")
+    plots.clump_tracks_figure(clumps.tracks, out / "clumps.png")
+    return RunReport(summary, out)
+
+
+def _write_summary(out: Path, summary: dict) -> None:
+    width = max(len(k) for k in summary)
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text(
+        out / "summary.txt", "\n".join(f"{k:<{width}}  {v}" for k, v in summary.items()) + "\n"
+    )
