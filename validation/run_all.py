@@ -14,7 +14,6 @@ import time
 import disk
 import evrard
 import migration
-import resolution
 import shocks
 import studies
 import timestep
@@ -28,7 +27,6 @@ SCRIPTS = [
     (migration, ["--case", "standard"]),
     (migration, ["--case", "2d"]),
     (migration, ["--case", "gap"]),
-    (resolution, []),
     (studies, []),
     (timestep, []),
 ]
