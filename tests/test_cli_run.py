@@ -105,7 +105,8 @@ def test_default_run_prints_the_rates_at_a_small_size(tmp_path):
 
 
 def test_ctrl_c_checkpoints_and_exits_130(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY.replace("t_end_years = 0.6", "t_end_years = 20.0"))
+    # Long enough that the run cannot end before the signal, however loaded the machine.
+    (tmp_path / "tiny.toml").write_text(TINY.replace("t_end_years = 0.6", "t_end_years = 2000.0"))
     command = [sys.executable, "-m", "protodisk.cli", "run", "tiny.toml", "--quiet"]
     child = subprocess.Popen(
         command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
