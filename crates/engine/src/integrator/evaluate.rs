@@ -390,9 +390,12 @@ impl System {
                 let group_reach =
                     group.iter().map(|&s| SEARCH_RADIUS_PER_H * previous[s as usize]).fold(0.0, f64::max);
                 search.gathered.gather(frame, group, group_reach, scale, previous, reach_max);
+                // Without a previous h (the first evaluation) no candidate is
+                // found, every particle being searched anew: no room is kept for them.
+                let room = if group_reach > 0.0 { group.len() * CANDIDATES_PER_PARTICLE } else { 0 };
                 let mut found = GroupFound {
                     h: Vec::with_capacity(group.len()),
-                    candidates: CandidateLists::with_capacity(group.len(), group.len() * CANDIDATES_PER_PARTICLE),
+                    candidates: CandidateLists::with_capacity(group.len(), room),
                     outgrown: Vec::new(),
                 };
                 for &s in group {
@@ -420,15 +423,16 @@ impl System {
         let by_group: Vec<NeighbourLists> = with_frame!(self, t, fitted, frame => found
             .par_iter()
             .zip(&groups)
-            .map_init(Vec::new, |near, (found, &group)| {
+            .map_init(<(Vec<_>, NeighbourLists)>::default, |(near, scratch), (found, &group)| {
                 if reached_by_outgrown(frame, group, &outgrown, h) {
-                    let mut lists =
-                        NeighbourLists::with_capacity(group.len(), found.candidates.members_len());
+                    // Grown in the thread's scratch, kept in exactly the room the
+                    // lists take (grown in place, they would hold up to twice that).
+                    scratch.clear();
                     for &s in group {
                         mutual_ball(frame, s as usize, h, reach_max, near);
-                        lists.push(near.iter().map(|&(b, _)| b));
+                        scratch.push(near.iter().map(|&(b, _)| b));
                     }
-                    lists
+                    scratch.compact_copy()
                 } else {
                     found.candidates.lists(|i| {
                         let h_a = h[group[i] as usize];

@@ -46,6 +46,27 @@ impl NeighbourLists {
         all
     }
 
+    /// The same lists in one part that holds no more room than their members take.
+    pub fn compact_copy(&self) -> Self {
+        let mut copy =
+            NeighbourLists::with_capacity(self.len(), self.parts.iter().map(Vec::len).sum());
+        for i in 0..self.len() {
+            copy.push(self.get(i).iter().copied());
+        }
+        copy
+    }
+
+    /// No list, the room of the last part kept (for lists built again and again).
+    pub fn clear(&mut self) {
+        let last = self.parts.pop();
+        self.parts.clear();
+        self.parts.extend(last.map(|mut part| {
+            part.clear();
+            part
+        }));
+        self.places.clear();
+    }
+
     /// Number of lists.
     pub fn len(&self) -> usize {
         self.places.len()
@@ -155,5 +176,24 @@ mod tests {
         let all = NeighbourLists::concat(vec![first, second]);
         assert_eq!(all.len(), 3);
         assert_eq!((0..3).map(|i| all.get(i).to_vec()).collect::<Vec<_>>(), expected);
+        let compact = all.compact_copy();
+        assert_eq!(compact.parts().len(), 1);
+        assert_eq!(compact.parts()[0].capacity(), compact.parts()[0].len());
+        assert_eq!((0..3).map(|i| compact.get(i).to_vec()).collect::<Vec<_>>(), expected);
+    }
+
+    #[test]
+    fn cleared_lists_are_empty_and_fill_again() {
+        let mut lists = NeighbourLists::concat(vec![
+            NeighbourLists::with_capacity(1, 4),
+            NeighbourLists::with_capacity(1, 4),
+        ]);
+        lists.push([7, 8]);
+        lists.clear();
+        assert!(lists.is_empty());
+        lists.push([1, 2, 3]);
+        lists.push([]);
+        assert_eq!(lists.len(), 2);
+        assert_eq!((lists.get(0), lists.get(1)), (&[1, 2, 3][..], &[][..]));
     }
 }
