@@ -340,6 +340,10 @@ impl System {
         let body_positions: Vec<[f64; 3]> =
             (0..self.bodies.len()).map(|k| self.body_position_at(k, t)).collect();
         if !gas.is_empty() {
+            // The previous lists are read only by `assign_rungs`, after these are
+            // set: dropped now, they are not held beside the new ones and their
+            // candidates (at the first sub-step every particle's).
+            self.neighbours = NeighbourLists::default();
             let start = Instant::now();
             self.marks.mark(&self.tree, gas);
             self.profile.tree_s += start.elapsed().as_secs_f64();
