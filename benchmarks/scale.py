@@ -42,6 +42,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from protodisk.atomic import write_text
+
 REPOSITORY = Path(__file__).resolve().parent.parent
 RESULTS = REPOSITORY / "benchmarks" / "results" / "scale.json"
 FIGURE = REPOSITORY / "docs" / "figures" / "cost_vs_n.png"
@@ -252,7 +254,7 @@ def main() -> None:
                 record["machine"] = results["machine"]
                 results["sizes"][str(n)] = record
                 args.results.parent.mkdir(parents=True, exist_ok=True)
-                args.results.write_text(json.dumps(results, indent=1))
+                write_text(args.results, json.dumps(results, indent=1))
     records = sorted(results["sizes"].values(), key=lambda r: r["n"])
     print_table(records)
     plot(records, args.figure)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import tempfile
 import time
 
@@ -121,8 +122,11 @@ def main() -> None:
     parser.add_argument("--eta", type=float, default=None, help="η_accel (default: the build's)")
     args = parser.parse_args()
     result = advance(args.n, args.steps, args.threads, args.eta)
-    with open(args.out, "w") as f:
+    # Whole or not at all, without protodisk.atomic (older builds may lack it).
+    partial = f"{args.out}.partial"
+    with open(partial, "w") as f:
         json.dump(result, f)
+    os.replace(partial, args.out)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from matplotlib.ticker import MaxNLocator
 from protodisk import Snapshot, ic
 from protodisk.config import SimulationConfig
 from protodisk.simulation import TIMESTEP_CRITERIA, Simulation
+from protodisk.sweep import Suite, load_suite, run_is_complete
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"
@@ -68,14 +69,10 @@ def criteria_histogram(
     """Rung assignments by criterion (rows, TIMESTEP_CRITERIA) and rung (columns)
     over ``steps`` base steps from ``snapshot``, and the updates they took."""
     sim = Simulation(snapshot, config, threads=threads)
-    counts = np.zeros((len(TIMESTEP_CRITERIA), 0), dtype=np.int64)
-    updates = 0
+    counts, updates = 0, 0
     for _ in range(steps):
         d = sim.step()
-        step = np.array([d.rung_criteria[c] for c in TIMESTEP_CRITERIA], dtype=np.int64)
-        width = max(counts.shape[1], step.shape[1])
-        counts = np.pad(counts, ((0, 0), (0, width - counts.shape[1])))
-        counts += np.pad(step, ((0, 0), (0, width - step.shape[1])))
+        counts = counts + np.array([d.rung_criteria[c] for c in TIMESTEP_CRITERIA])
         updates += int(d.profile["updates"])
     return counts, updates
 
@@ -137,26 +134,21 @@ def energy_error(eta: float, n: int, steps: int, threads: int | None) -> tuple[f
     )
 
 
-def suite_runs(directory: Path) -> pd.DataFrame:
-    """Per finished run of the suite: η, cost, rates with errors, angular-momentum drift."""
+def suite_runs(suite: Suite) -> pd.DataFrame:
+    """Per complete run of the suite: η, cost, rates with errors, angular-momentum drift."""
     rows = []
-    for run_dir in sorted((directory / "runs").iterdir()):
-        summary_path = run_dir / "analysis" / "summary.json"
-        if not summary_path.is_file():
+    for member in suite.runs:
+        if not run_is_complete(member.run_dir, member.run.t_end_years):
             continue
-        summary = json.loads(summary_path.read_text())
-        config = json.loads((run_dir / "run.json").read_text())["config"]
-        diagnostics = pd.read_csv(run_dir / "diagnostics.csv")
+        summary = json.loads((member.run_dir / "analysis" / "summary.json").read_text())
+        diagnostics = pd.read_csv(member.run_dir / "diagnostics.csv")
         lz = diagnostics["angular_momentum_z"].to_numpy()
         rows.append(
             {
-                "eta": config["numerics"]["eta_accel"],
-                "eta_courant": config["numerics"]["eta_courant"],
-                "run_dir": run_dir,
+                "eta": member.run.numerics.eta_accel,
+                "run_dir": member.run_dir,
                 "updates_per_base_step": diagnostics["updates"].mean(),
-                "sub_steps_per_base_step": diagnostics["sub_steps"].mean(),
                 "wall_s": diagnostics["wall_s"].sum(),
-                "years": diagnostics["time_years"].iloc[-1],
                 "dadt": summary["migration_rate_au_per_yr"],
                 "dadt_error": summary["migration_rate_error_au_per_yr"],
                 "mdot": summary["accretion_rate_msun_per_yr"],
@@ -301,11 +293,11 @@ def main(argv: list[str] | None = None) -> Report:
     report = Report("timestep", "The time-step criteria and η (SPEC §6)", args.size, args.out)
     if args.size == "full":
         etas, n, steps = FULL
-        directory = known.suites / SUITE
-        runs = suite_runs(directory)
+        suite = load_suite(known.suites / f"{SUITE}.toml")
+        runs = suite_runs(suite)
         report.text(
             f"## The standard case at 2e4 particles for 50 yr (suite {SUITE}.toml, "
-            f"{len(runs)} runs read from {shown(directory)})"
+            f"{len(runs)} of its {len(suite.runs)} runs complete in {shown(suite.directory)})"
         )
         hold_rates(report, runs)
         start = {}

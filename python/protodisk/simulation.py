@@ -78,9 +78,9 @@ class StepDiagnostics:
     """What one base step did: conserved quantities after it (energies in
     Msun AU² yr⁻², momentum in Msun AU yr⁻¹, angular momentum in
     Msun AU² yr⁻¹), the particles on each rung, and the work it took.
-    ``rung_criteria[name][r]``: the rung assignments of the step (one per
-    update) that put a particle on rung r, by the criterion of SPEC §6 that
-    set it (``TIMESTEP_CRITERIA``)."""
+    ``rung_criteria[name][r]``, r from 0 to max_rung: the rung assignments of
+    the step (one per update) that put a particle on rung r, by the
+    criterion of SPEC §6 that set it (``TIMESTEP_CRITERIA``)."""
 
     time_years: float
     kinetic: float
@@ -110,7 +110,10 @@ class StepDiagnostics:
             rung_counts=tuple(d["rung_counts"]),
             profile={k: d[k] for k in PROFILE_KEYS},
             rung_criteria={
-                name: tuple(int(counts[c]) for counts in d["rung_criteria"])
+                name: tuple(
+                    int(d["rung_criteria"][r][c]) if r < len(d["rung_criteria"]) else 0
+                    for r in range(len(d["rung_counts"]))
+                )
                 for c, name in enumerate(TIMESTEP_CRITERIA)
             },
         )
