@@ -259,6 +259,18 @@ def test_clump_tracks_record_a_merger():
     assert mergers[0].time_years == 2.5 and set(mergers[0].tracks) == {0, 1}
     survivor = tracks[mergers[0].into]
     assert survivor.times_years == [0.0, 2.5] and survivor.formed_years == 0.0
+    # analysis/clumps.csv: the survivor's two rows, the merged clump's one row
+    # naming the survivor, and the masses add up across the merger.
+    from protodisk.analysis.fragmentation import ClumpHistory
+
+    table = ClumpHistory(history, tracks, mergers).table()
+    merged = 1 - mergers[0].into
+    assert table.groupby("clump").size().to_dict() == {mergers[0].into: 2, merged: 1}
+    assert table.loc[table["clump"] == merged, "merged_into"].tolist() == [mergers[0].into]
+    assert (table.loc[table["clump"] == mergers[0].into, "merged_into"] == -1).all()
+    before = table.loc[table["time_years"] == 0.0, "mass_mjup"].sum()
+    after = table.loc[table["time_years"] == 2.5, "mass_mjup"].sum()
+    assert after == pytest.approx(before, rel=0.01)
 
 
 def test_gap_opening_depth_and_classification():

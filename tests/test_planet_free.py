@@ -6,10 +6,12 @@ import json
 import re
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_analysis import disk_with_blobs
 
 from protodisk import Run, analysis, ic, units
+from protodisk.analysis.fragmentation import CLUMP_COLUMNS
 from protodisk.analysis.planet import hill_members
 from protodisk.cli import main
 from protodisk.config import SimulationConfig
@@ -65,6 +67,7 @@ def test_analyze_of_a_planet_free_run_says_there_is_no_planet(planet_free_run, c
     assert summary["classification"] == analysis.STABLE
     for name in ("summary.txt", "surface_density.png", "toomre_q.png", "clumps.png"):
         assert (folder / name).stat().st_size > 0, name
+    assert pd.read_csv(folder / "clumps.csv").empty
     assert not (folder / "history.csv").exists()
     assert f"{summary['clumps']} bound clump(s) at t = 0.75 yr (none formed)" in out
 
@@ -87,7 +90,7 @@ def test_clumps_of_a_planet_free_run_and_when_the_first_formed(tmp_path, capsys)
     folder.mkdir()
     smooth = ic.disk(ic.Star(), ic.Disk(), [], n_particles=20_000, seed=6)
     smooth.save(folder / "snapshot_0000.h5")
-    blob, _m = disk_with_blobs([(10.0, 0.0, 0.0)])
+    blob, particle_mass = disk_with_blobs([(10.0, 0.0, 0.0)])
     for k, years in ((1, 2.5), (2, 5.0)):
         blob.time = units.years_to_code(years)
         blob.save(folder / f"snapshot_{k:04d}.h5")
@@ -97,6 +100,16 @@ def test_clumps_of_a_planet_free_run_and_when_the_first_formed(tmp_path, capsys)
     assert summary["first_clump_time_years"] == pytest.approx(2.5)
     assert summary["classification"] == analysis.UNSTABLE
     assert "1 formed, the first at 2.5 yr" in capsys.readouterr().out
+    # Its track in clumps.csv: one row per snapshot it is in, its mass the blob's.
+    table = pd.read_csv(tmp_path / "analysis" / "clumps.csv")
+    assert list(table.columns) == list(CLUMP_COLUMNS)
+    assert table["clump"].tolist() == [0, 0]
+    assert table["time_years"].tolist() == pytest.approx([2.5, 5.0])
+    assert (table["formed_years"] == summary["first_clump_time_years"]).all()
+    assert (table["merged_into"] == -1).all()
+    blob_mjup = units.msun_to_mjup(300 * particle_mass)
+    assert table["mass_mjup"].tolist() == pytest.approx([blob_mjup] * 2, rel=0.05)
+    assert table["a_au"].tolist() == pytest.approx([10.0] * 2, rel=0.1)
 
 
 def plain_find_clumps(snapshot, density_threshold, min_members=10):

@@ -160,6 +160,7 @@ def test_example_suites_expand(path):
         "physics_modes": 4,
         "fragmentation": 7,
         "timestep_eta": 6,
+        "fixed_orbit": 2,
     }
     assert len(suite.runs) == runs[suite.spec.name]
     assert len({r.run_dir for r in suite.runs}) == len(suite.runs)

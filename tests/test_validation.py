@@ -297,6 +297,14 @@ def test_every_full_study_writes_its_figures_from_runs(tiny_run, tmp_path):
             for k, (d, g) in enumerate([(False, False), (False, True), (True, False), (True, True)])
         ],
     }
+    for fixed in (True, False):
+        held = copy(f"fixed-{fixed}", 0, planets=[{"fixed_orbit": fixed}])
+        folder = tmp_path / f"fixed-{fixed}"
+        (folder / "analysis").mkdir(parents=True)
+        torque_table(np.arange(0.0, 102.0, 0.51), -3e-7).to_csv(
+            folder / "analysis" / "torque_planet0.csv", index=False
+        )
+        runs.setdefault("fixed_orbit", []).append(dataclasses.replace(held, directory=folder))
     for study, function in studies.STUDY_FUNCTIONS.items():
         report = common.Report(study, study, "full", tmp_path)
         function(report, runs[study])
@@ -304,3 +312,42 @@ def test_every_full_study_writes_its_figures_from_runs(tiny_run, tmp_path):
         assert report.checks >= 1, study
         for figure in re.findall(r"\]\(([^)]+\.png)\)", text):
             assert (tmp_path / figure).stat().st_size > 1000, (study, figure)
+
+
+def torque_table(times_years, net, wobble=1e-7, period_years=5.2**1.5):
+    """A torque series (the columns of torque_planet{N}.csv): the inner disk's
+    +|net|, the outer disk's 2·net, each wobbling once an orbit by ``wobble``."""
+    wave = wobble * np.sin(2.0 * np.pi * times_years / period_years)
+    inner, outer = -net + wave, 2.0 * net + wave
+    return pd.DataFrame(
+        {
+            "time_years": times_years,
+            "torque_total": inner + outer,
+            "torque_total_excl_hill": inner + outer,
+            "torque_inner": inner,
+            "torque_outer": outer,
+            "a_au": 5.2,
+            "mass_mjup": 1.0,
+        }
+    )
+
+
+def test_a_settled_torque_is_averaged_over_whole_orbits():
+    """A torque that wobbles once an orbit about a constant: its mean over whole
+    orbits is the constant, their scatter (the standard error) zero to round-off;
+    a step between orbits shows in the error as the orbits' means' scatter."""
+    import studies
+
+    period = 5.2**1.5
+    times = np.arange(0.0, 102.0, period / 40)
+    series = torque_table(times, -3e-7, period_years=period)
+    mean, error = studies.settled_mean(series, "torque_inner", 3 * period, period)
+    assert error < 1e-20
+    # The partial last orbit is left out of the error, not of the mean.
+    assert mean == pytest.approx(3e-7, rel=0.05)
+    orbit = np.floor((times - 3 * period) / period)
+    series["torque_inner"] = np.where(orbit % 2 == 0, 1e-7, 3e-7)
+    _mean, error = studies.settled_mean(series, "torque_inner", 3 * period, period)
+    whole = int((times[-1] - 3 * period) // period)  # whole orbits after the start
+    means = np.where(np.arange(whole) % 2 == 0, 1e-7, 3e-7)
+    assert error == pytest.approx(means.std(ddof=1) / np.sqrt(whole), rel=1e-9)

@@ -51,6 +51,7 @@ STUDIES = {
     "seeds": ("seeds", "Seed scatter of the standard case at 2e4"),
     "physics_modes": ("physics_modes", "2D against 3D, self-gravity off against on"),
     "fragmentation": ("fragmentation", "Fragmentation of the unstable disk against Toomre Q"),
+    "fixed_orbit": ("fixed_orbit", "The torque on a fixed orbit against the free planet's"),
 }
 #: Tiny and quick sizes: gas particles, end time (yr) and seeds of the standard case run here.
 SIZES = {"tiny": (1500, 7.6, [1, 2]), "quick": (10_000, 51.0, [1, 2, 3])}
@@ -682,6 +683,148 @@ def study_fragmentation(report: Report, runs: list[RunData], full: bool = True) 
     report.figure(figure, "fragmentation", "Clumps against the disk's minimum Toomre Q")
 
 
+#: Relative departure of a fixed orbit's a allowed over a run: round-off (SPEC §8.11).
+FIXED_ORBIT_ROUND_OFF = 1e-10
+#: Orbits at the planet's initial a after which the torque is averaged: the wake of
+#: a planet started in an unperturbed disk is set up within a few orbits.
+SETTLING_ORBITS = 3.0
+
+
+def torque_series(data: RunData) -> pd.DataFrame:
+    """The torques on planet 0 (Msun AU² yr⁻²) against time: those written during
+    the run (analysis/torque_planet0.csv) when it wrote them, else the history's,
+    one row per snapshot."""
+    path = data.directory / "analysis" / "torque_planet0.csv"
+    return pd.read_csv(path) if path.is_file() else data.history
+
+
+def settled_mean(
+    series: pd.DataFrame, column: str, start_years: float, period_years: float
+) -> tuple[float, float]:
+    """(mean, standard error) of a torque column after ``start_years``: the error
+    from the scatter of its means over whole orbits (successive rows are
+    correlated over about an orbit, so the rows' own scatter would understate it)."""
+    after = series[series["time_years"] >= start_years]
+    orbit = np.floor((after["time_years"] - start_years) / period_years).astype(int)
+    whole = orbit < math.floor((after["time_years"].max() - start_years) / period_years)
+    means = after[whole].groupby(orbit[whole])[column].mean()
+    if len(means) < 2:
+        return float(after[column].mean()), math.nan
+    return float(after[column].mean()), float(means.std(ddof=1) / math.sqrt(len(means)))
+
+
+def plus_minus(error: float) -> str:
+    """A settled mean's standard error as the report prints it."""
+    return f"± {error:.2g}" if math.isfinite(error) else "no error: under two whole orbits"
+
+
+def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) -> None:
+    """The standard planet held on its initial orbit (SPEC §8.11) and free: the
+    held orbit to round-off (at every size), the torque's signs on the steady
+    orbit and the rate that torque implies against linear theory (checks at the
+    full size; at the small sizes, far shorter than the wake takes to settle,
+    information over the run's second half), and the two torques compared over
+    the same window (information: one seed each)."""
+    fixed = [d for d in runs if d.run.planets[0].fixed_orbit]
+    free = [d for d in runs if not d.run.planets[0].fixed_orbit]
+    unit = "Msun AU² yr⁻²"
+    first = runs[0].run
+    a0 = first.planets[0].semi_major_axis_au
+    period = a0**1.5 / math.sqrt(first.star.mass_msun)  # yr
+    start = SETTLING_ORBITS * period if full else first.t_end_years / 2
+    every = first.output.torque_every_years
+    source = (
+        f"written every {every:g} yr during the run"
+        if every
+        else f"of the snapshots, every {first.output.snapshot_every_years:g} yr"
+    )
+    report.text(
+        f"Torques averaged from t = {start:.1f} yr ({start / period:.2g} orbits at {a0:g} AU) to "
+        f"the end, {source}; standard errors from the scatter of the means over whole orbits."
+    )
+    settled: dict[str, dict[str, tuple[float, float]]] = {}
+    for data in runs:
+        kind = "fixed" if data.run.planets[0].fixed_orbit else "free"
+        series = torque_series(data)
+        settled[kind] = {
+            column: settled_mean(series, column, start, period)
+            for column in ("torque_total_excl_hill", "torque_inner", "torque_outer")
+        }
+    for column, (mean, error) in settled.get("free", {}).items():
+        report.number(f"free planet: {column}, settled mean", mean, unit, plus_minus(error))
+    for data in fixed:
+        report.check(
+            f"{data.name}: largest |a − a0|/a0",
+            float(np.abs(data.history["a_au"] / a0 - 1.0).max()),
+            0.0,
+            FIXED_ORBIT_ROUND_OFF,
+            "",
+            "a fixed orbit keeps its initial circular orbit about the star (SPEC §8.11): round-off",
+        )
+        for column, label, (low, high) in (
+            ("torque_total_excl_hill", "net Γ outside r_H", (-math.inf, 0.0)),
+            ("torque_outer", "Γ of the outer disk", (-math.inf, 0.0)),
+            ("torque_inner", "Γ of the inner disk", (0.0, math.inf)),
+        ):
+            mean, error = settled["fixed"][column]
+            label = f"fixed planet: {label}, settled mean ({plus_minus(error)})"
+            if full:
+                report.check(label, mean, low, high, unit, TORQUE_SIGN_WHY)
+            else:
+                report.number(label, mean, unit, "a short run's sign")
+        h = data.history
+        rate = h.loc[h["time_years"] >= start, "dadt_torque"]
+        label = "fixed planet: da/dt that its Γ outside r_H implies, settled mean"
+        theory = data.summary["linear_theory_migration_rate_au_per_yr"]
+        if full:
+            hold_theory(report, f"{label}, against theory", float(rate.mean()), theory, "standard")
+        else:
+            report.number(label, float(rate.mean()), "AU/yr", f"linear theory {theory:.3g}")
+        report.number(
+            "fixed planet: da/dt that Γ + J̇_acc would give, settled mean",
+            float(h.loc[h["time_years"] >= start, "dadt_budget"].mean()),
+            "AU/yr",
+            "the gas the held planet captures brings its angular momentum too (SPEC §8.10)",
+        )
+    for data in free:
+        s = data.summary
+        report.number(
+            f"{data.name}: fitted da/dt",
+            s["migration_rate_au_per_yr"],
+            "AU/yr",
+            f"± {s['migration_rate_error_au_per_yr']:.2g}, over {s['fit_window_years'][0]:.0f}–"
+            f"{s['fit_window_years'][1]:.0f} yr; linear theory "
+            f"{s['linear_theory_migration_rate_au_per_yr']:.3g}",
+        )
+    if "fixed" in settled and "free" in settled:
+        (held, held_error), (moving, moving_error) = (
+            settled[kind]["torque_total_excl_hill"] for kind in ("fixed", "free")
+        )
+        report.number(
+            "net Γ outside r_H: (fixed − free)/σ",
+            (held - moving) / math.hypot(held_error, moving_error),
+            "",
+            f"fixed over free {held / moving:.3g}; a migration this slow (a few % of a in the "
+            "run) changes the Lindblad torque little, so a difference is the corotation torque's "
+            "response to migration (Paardekooper 2014) or seed noise: one seed each",
+        )
+    figure, axes = plt.subplots(3, 1, sharex=True, figsize=(6.4, 7.6))
+    for data in runs:
+        kind = "fixed" if data.run.planets[0].fixed_orbit else "free"
+        series = torque_series(data)
+        for axis, column in zip(
+            axes, ("torque_total_excl_hill", "torque_inner", "torque_outer"), strict=True
+        ):
+            axis.plot(series["time_years"], series[column], lw=0.8, label=kind)
+            axis.set_ylabel(f"{column}\n[Msun AU² yr⁻²]", fontsize=8)
+    for axis in axes:
+        axis.axvspan(start, first.t_end_years, color="0.9", zorder=0)
+        axis.axhline(0.0, color="k", lw=0.5)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t [yr] (shaded: the settled window)")
+    report.figure(figure, "fixed_orbit", "The disk's torques on the fixed and the free planet")
+
+
 STUDY_FUNCTIONS: dict[str, Callable[[Report, list[RunData]], None]] = {
     "standard": study_standard,
     "long": study_long,
@@ -691,6 +834,7 @@ STUDY_FUNCTIONS: dict[str, Callable[[Report, list[RunData]], None]] = {
     "seeds": study_seeds,
     "physics_modes": study_physics_modes,
     "fragmentation": study_fragmentation,
+    "fixed_orbit": study_fixed_orbit,
 }
 
 
@@ -760,9 +904,14 @@ def every_run(runs: list[SuiteRun]) -> list[SuiteRun]:
 SMALL_SUITES: dict[str, dict[str, tuple[float, float, Callable]]] = {
     "resolution": {"tiny": (1 / 40, 5.1, one_per_n), "quick": (1 / 10, 25.5, every_run)},
     "fragmentation": {"tiny": (1 / 20, 5.1, the_ends), "quick": (1 / 10, 25.5, every_run)},
+    "fixed_orbit": {"tiny": (1 / 10, 5.1, every_run), "quick": (1 / 4, 25.5, every_run)},
 }
 #: The studies with a small form, and the function each small form's runs go to.
-SMALL_FUNCTIONS = {"resolution": study_resolution, "fragmentation": study_fragmentation}
+SMALL_FUNCTIONS = {
+    "resolution": study_resolution,
+    "fragmentation": study_fragmentation,
+    "fixed_orbit": study_fixed_orbit,
+}
 SMALL_STUDIES = ("standard", *SMALL_SUITES)
 
 
@@ -835,9 +984,10 @@ def main(argv: list[str] | None = None) -> Report:
     pre.add_argument("--suites", type=Path, default=SUITES, help="folder of the suite files")
     known, rest = pre.parse_known_args(argv)
     args = arguments(__doc__.splitlines()[0], rest)
-    report = Report(
-        "studies", "Why the planet migrates: the studies of issue 29", args.size, args.out
-    )
+    # The full studies' report has its own name, so that the quick one committed
+    # beside it is not overwritten by a report of whichever studies have finished.
+    name = "studies_full" if args.size == "full" else "studies"
+    report = Report(name, "Why the planet migrates: the studies of issue 29", args.size, args.out)
     if args.size == "full":
         for study in known.study or STUDIES:
             full_study(report, study, known.suites)

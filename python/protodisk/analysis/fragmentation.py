@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from protodisk.analysis.clumps import Clump, Merger, Track, find_clumps, track_clumps
 
@@ -38,6 +39,10 @@ def default_clump_density(snapshot: object) -> float:
     return hill_density(float(snapshot.star["mass"][0]), outer_edge_radius(snapshot))
 
 
+#: Columns of analysis/clumps.csv (ClumpHistory.table).
+CLUMP_COLUMNS = ("clump", "formed_years", "time_years", "mass_mjup", "a_au", "e", "merged_into")
+
+
 @dataclass(frozen=True)
 class ClumpHistory:
     """The clumps of a run: per snapshot (time in years, clumps), their tracks and mergers."""
@@ -55,6 +60,28 @@ class ClumpHistory:
     def first_clump_years(self) -> float | None:
         """When the first clump formed (years), None when none did."""
         return min((t.formed_years for t in self.tracks), default=None)
+
+    def table(self) -> pd.DataFrame:
+        """One row per clump per snapshot it is found in (analysis/clumps.csv):
+        ``clump`` (its track's index), ``formed_years``, ``time_years``,
+        ``mass_mjup`` (its Hill envelope), ``a_au`` and ``e`` (its orbit about the
+        star), ``merged_into`` (the clump it merged into, after its last row; -1
+        when it did not merge)."""
+        columns = {name: [] for name in CLUMP_COLUMNS}
+        for index, track in enumerate(self.tracks):
+            rows = len(track.times_years)
+            merged = -1 if track.merged_into is None else track.merged_into
+            for name, values in (
+                ("clump", [index] * rows),
+                ("formed_years", [track.formed_years] * rows),
+                ("time_years", track.times_years),
+                ("mass_mjup", track.masses_mjup),
+                ("a_au", track.a_au),
+                ("e", track.eccentricity),
+                ("merged_into", [merged] * rows),
+            ):
+                columns[name].extend(values)
+        return pd.DataFrame(columns)
 
 
 def clump_history(

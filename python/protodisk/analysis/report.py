@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from protodisk import analysis, plots, units
-from protodisk.analysis.fragmentation import clump_history, default_clump_density
+from protodisk.analysis.fragmentation import ClumpHistory, clump_history, default_clump_density
 from protodisk.atomic import atomic_path, write_text
 from protodisk.errors import InputFileError, UsageError
 from protodisk.snapshot import Snapshot
@@ -278,7 +278,7 @@ def analyze_run(
     if clump_density is not None:
         clumps = clump_history(files, clump_density, _load)
         exterior = sum(1 for c in clumps.found[-1][1] if c.a_au > a_last)
-        plots.clump_tracks_figure(clumps.tracks, out / "clumps.png")
+        _write_clumps(out, clumps)
     migration, accretion = rates.migration_au_per_yr, rates.accretion_msun_per_yr
     mass_msun = units.mjup_to_msun(np.asarray(history["mass_mjup"], dtype=float))
     sliding_migration = analysis.sliding_rates(time, np.asarray(history["a_au"], dtype=float))
@@ -386,8 +386,15 @@ def _analyze_disk(
     _write_summary(out, summary)
     plots.profiles_figure(profiles, out / "surface_density.png")
     plots.toomre_figure(centres, q_last, out / "toomre_q.png")
-    plots.clump_tracks_figure(clumps.tracks, out / "clumps.png")
+    _write_clumps(out, clumps)
     return RunReport(summary, out)
+
+
+def _write_clumps(out: Path, clumps: ClumpHistory) -> None:
+    """clumps.csv, one row per clump per snapshot, and the figure of their tracks."""
+    with atomic_path(out / "clumps.csv") as temporary:
+        clumps.table().to_csv(temporary, index=False)
+    plots.clump_tracks_figure(clumps.tracks, out / "clumps.png")
 
 
 def _write_summary(out: Path, summary: dict) -> None:
