@@ -35,6 +35,7 @@ from migration import MINIMUM_ORBITS, accretion_floor, migration_band, orbits_at
 from protodisk import Run, ic, units
 from protodisk.analysis.rates import fit_line
 from protodisk.analysis.report import analyze_run
+from protodisk.analysis.torque import planet_torques
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
 from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
@@ -713,6 +714,27 @@ def settled_mean(
     return float(after[column].mean()), float(means.std(ddof=1) / math.sqrt(len(means)))
 
 
+#: Exclusion radii, in r_H, of the fixed planet's torque by distance from it.
+EXCLUSION_FRACTIONS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
+
+
+def torque_by_exclusion(data: RunData, start_years: float) -> list[tuple[float, float, float]]:
+    """(f, mean, standard error over snapshots) of the torque of the gas beyond
+    f r_H on planet 0, over the snapshots from ``start_years`` on (Msun AU² yr⁻²)."""
+    snapshots = [Snapshot.load(p) for p in sorted((data.directory / "snapshots").glob("*.h5"))]
+    settled = [s for s in snapshots if s.time_years >= start_years]
+    if not settled:
+        return []
+    rows = []
+    for fraction in EXCLUSION_FRACTIONS:
+        values = np.array(
+            [planet_torques(s, hill_fraction=fraction).total_excl_hill for s in settled]
+        )
+        error = values.std(ddof=1) / math.sqrt(len(values)) if len(values) > 1 else math.nan
+        rows.append((fraction, float(values.mean()), float(error)))
+    return rows
+
+
 def plus_minus(error: float) -> str:
     """A settled mean's standard error as the report prints it."""
     return f"± {error:.2g}" if math.isfinite(error) else "no error: under two whole orbits"
@@ -774,6 +796,14 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
                 report.number(label, mean, unit, "a short run's sign")
         h = data.history
         rate = h.loc[h["time_years"] >= start, "dadt_torque"]
+        for fraction, mean, error in torque_by_exclusion(data, start):
+            report.number(
+                f"fixed planet: Γ of the gas beyond {fraction:g} r_H, snapshots' mean",
+                mean,
+                unit,
+                f"{plus_minus(error)} over the snapshots: where near the planet the torque "
+                "comes from (within r_H the bound envelope's gas, which moves with the planet)",
+            )
         label = "fixed planet: da/dt that its Γ outside r_H implies, settled mean"
         theory = data.summary["linear_theory_migration_rate_au_per_yr"]
         if full:
@@ -800,13 +830,15 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
         (held, held_error), (moving, moving_error) = (
             settled[kind]["torque_total_excl_hill"] for kind in ("fixed", "free")
         )
-        report.number(
+        number_or_note(
+            report,
             "net Γ outside r_H: (fixed − free)/σ",
             (held - moving) / math.hypot(held_error, moving_error),
             "",
             f"fixed over free {held / moving:.3g}; a migration this slow (a few % of a in the "
             "run) changes the Lindblad torque little, so a difference is the corotation torque's "
             "response to migration (Paardekooper 2014) or seed noise: one seed each",
+            f"no error to compare with (fixed over free {held / moving:.3g})",
         )
     figure, axes = plt.subplots(3, 1, sharex=True, figsize=(6.4, 7.6))
     for data in runs:
