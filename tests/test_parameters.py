@@ -37,7 +37,10 @@ def test_the_default_run_file_is_the_declaration():
     text = default_run_file()
     assert RunFile.model_validate(tomllib.loads(text)) == RunFile()
     # Each field with its doc, unit and bounds, e.g.:
-    assert "# snapshot interval (in yr; > 0)\nsnapshot_every_years = 2.55" in text
+    assert (
+        "# snapshot interval, at least numerics.base_step_years (in yr; > 0)\n"
+        "snapshot_every_years = 2.55"
+    ) in text
     assert "# cooling_time_years =" in text  # no default: left as a comment
 
 

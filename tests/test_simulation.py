@@ -163,7 +163,9 @@ def test_ctrl_c_leaves_a_long_base_step_at_once(tmp_path):
 def test_the_engine_reports_how_far_a_base_step_has_got(tmp_path):
     # A base step of 2 yr takes about half a second here: the engine is
     # asked how far it has got every 50 ms, for the progress line.
-    sim = Simulation(tiny_disk(), config(tmp_path / "run", numerics={"base_step_years": 2.0}))
+    numerics = {"base_step_years": 2.0}
+    output = {"run_dir": str(tmp_path), "snapshot_every_years": 2.0}
+    sim = Simulation(tiny_disk(), config(tmp_path, numerics=numerics, output=output))
     fractions = []
     diagnostics = sim.step(None, fractions.append)
     assert diagnostics is not None and sim.base_steps == 1

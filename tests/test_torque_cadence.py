@@ -5,6 +5,7 @@ planet_torques on the snapshot of the same moment; rows written after the
 checkpoint are dropped on resume, so a stopped-and-resumed run writes the
 same table as an uninterrupted one."""
 
+import re
 import shutil
 
 import h5py
@@ -16,6 +17,7 @@ from pydantic import ValidationError
 from protodisk import Run, Snapshot, units
 from protodisk.analysis.orbit import planet_orbit
 from protodisk.analysis.torque import planet_torques
+from protodisk.cli import main
 from protodisk.config import SimulationConfig
 from protodisk.errors import ConfigError
 from protodisk.ic.disk import disk
@@ -154,3 +156,23 @@ def test_torques_without_a_planet_are_refused_before_the_run(tmp_path):
     with pytest.raises(ConfigError, match=r"output.torque_every_years = 0.25: .*no planets"):
         Run.start(tiny_disk([]), config(tmp_path / "run"))
     assert not (tmp_path / "run" / "run.json").exists()
+
+
+@pytest.mark.parametrize("name", ["torque_every_years", "snapshot_every_years"])
+def test_an_interval_shorter_than_the_base_step_is_refused(tmp_path, monkeypatch, capsys, name):
+    # Rows are written between base steps: a shorter interval cannot be kept,
+    # and is refused by name, with both values, before anything runs.
+    output = {"run_dir": str(tmp_path / "run"), name: 0.1}
+    expected = rf"output.{name} = 0.1 yr is shorter than numerics.base_step_years = 0.25 yr"
+    with pytest.raises(ValidationError, match=expected):
+        SimulationConfig.model_validate(
+            {"numerics": {"base_step_years": BASE_STEP_YEARS}, "output": output}
+        )
+    monkeypatch.chdir(tmp_path)
+    run_file = tmp_path / "run.toml"
+    run_file.write_text(f"[numerics]\nbase_step_years = 0.25\n[output]\n{name} = 0.1\n")
+    assert main(["run", str(run_file)]) == 2
+    assert re.search(expected, capsys.readouterr().err)
+    assert not (tmp_path / "run").exists()
+    # The base step itself is a whole interval.
+    assert config(tmp_path / "run", BASE_STEP_YEARS).output.torque_every_years == BASE_STEP_YEARS

@@ -908,9 +908,26 @@ def full_study(report: Report, study: str, suites: Path, full: bool = True) -> N
     report.text(f"Suite {path.name}: {len(done)} runs read from {suite.directory}.")
     runs = [load_run(r.name, r.run, r.run_dir) for r in done]
     if full:
+        report.text(run_costs(runs))
+    if full:
         STUDY_FUNCTIONS[study](report, runs)
     else:
         SMALL_FUNCTIONS[study](report, runs, full=False)
+
+
+def run_costs(runs: list[RunData]) -> str:
+    """What each run cost: the engine's wall time summed over its base steps
+    (diagnostics.csv, whatever the sessions it ran in) and its updates per second."""
+    parts = []
+    for data in runs:
+        diagnostics = pd.read_csv(data.directory / "diagnostics.csv")
+        wall = float(diagnostics["wall_s"].sum())
+        rate = float(diagnostics["updates"].sum()) / wall
+        parts.append(
+            f"{data.name}: {wall / 60:.0f} min for {data.summary['time_years'][1]:.0f} yr "
+            f"({rate:.3g} updates/s)"
+        )
+    return "Engine wall time of each run (diagnostics.csv): " + "; ".join(parts) + "."
 
 
 def one_per_n(runs: list[SuiteRun]) -> list[SuiteRun]:

@@ -123,11 +123,13 @@ class Output(_Section):
     """What is written, and how often."""
 
     run_dir: str = parameter("run", "run directory", min_length=1)
-    snapshot_every_years: float = parameter(2.55, "snapshot interval", "yr", gt=0)
+    snapshot_every_years: float = parameter(
+        2.55, "snapshot interval, at least numerics.base_step_years", "yr", gt=0
+    )
     torque_every_years: float | None = parameter(
         None,
         "interval of the torques on each planet (SPEC §8.10) written during the run to "
-        "analysis/torque_planet{N}.csv; none: not written",
+        "analysis/torque_planet{N}.csv, at least numerics.base_step_years; none: not written",
         "yr",
         gt=0,
     )
@@ -151,12 +153,32 @@ class Output(_Section):
         return walltime
 
 
+def check_output_intervals(numerics: Numerics, output: Output) -> None:
+    """Refuses an output interval shorter than the base step: snapshots and torque
+    rows are written between base steps, where every particle is synchronised, so
+    a shorter interval would silently give one per base step."""
+    for name in ("snapshot_every_years", "torque_every_years"):
+        every = getattr(output, name)
+        if every is not None and every < numerics.base_step_years:
+            raise ValueError(
+                f"output.{name} = {every:g} yr is shorter than numerics.base_step_years = "
+                f"{numerics.base_step_years:.6g} yr (expected at least the base step: it is "
+                "written between base steps, where every particle is synchronised; shorten "
+                "the base step for a finer cadence)"
+            )
+
+
 class SimulationConfig(_Section):
     """Everything a Simulation needs besides its particles."""
 
     physics: Physics = Physics()
     numerics: Numerics = Numerics()
     output: Output = Output()
+
+    @model_validator(mode="after")
+    def _intervals_of_whole_base_steps(self) -> SimulationConfig:
+        check_output_intervals(self.numerics, self.output)
+        return self
 
 
 class RunFile(BaseModel):
@@ -178,6 +200,7 @@ class RunFile(BaseModel):
         from protodisk.ic.disk import check_equilibrium
 
         check_equilibrium(self.star, self.disk, self.initial_conditions.toomre_q_min)
+        check_output_intervals(self.numerics, self.output)
         return self
 
     def simulation_config(self) -> SimulationConfig:
