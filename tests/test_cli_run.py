@@ -111,12 +111,15 @@ def test_ctrl_c_checkpoints_and_exits_130(tmp_path):
     child = subprocess.Popen(
         command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    deadline = time.monotonic() + 120
-    while not (tmp_path / "tiny" / "snapshots" / "snapshot_00001.h5").exists():
-        assert time.monotonic() < deadline and child.poll() is None
-        time.sleep(0.02)
-    child.send_signal(signal.SIGINT)
-    _, err = child.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "tiny" / "snapshots" / "snapshot_00001.h5").exists():
+            assert time.monotonic() < deadline and child.poll() is None
+            time.sleep(0.02)
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=120)
+    finally:
+        child.kill()  # a failed test leaves no 2000-yr run behind (no-op once it exited)
     assert child.returncode == 130
     assert "protodisk resume tiny" in err and "Traceback" not in err
     assert (tmp_path / "tiny" / "checkpoints" / "checkpoint.h5").is_file()
