@@ -305,15 +305,17 @@ def test_the_python_api_reports_a_sigterm_and_the_walltime(tmp_path):
 
 
 def test_the_walltime_budget_exits_75_with_a_checkpoint_and_the_rerun_continues(tmp_path):
-    name = run_file(tmp_path, t_end=40.0)
-    result = protodisk("run", name, "--walltime", "00:00:08", cwd=tmp_path)
+    # Budgets that outlast the start (imports, disk, checkpoint) on a loaded
+    # machine, and an end no budget reaches.
+    name = run_file(tmp_path, t_end=2000.0)
+    result = protodisk("run", name, "--walltime", "00:00:12", cwd=tmp_path)
     assert result.returncode == 75, result.stderr
     assert "wall-time" in result.stderr and "Traceback" not in result.stderr
     reached = Run.resume(tmp_path / "tiny").time_years
-    assert 0.0 < reached < 40.0
+    assert 0.0 < reached < 2000.0
     # Without a terminal the progress goes to stderr and log.txt as plain lines.
     assert "yr/h" in result.stderr and "ETA" in result.stderr
-    again = protodisk("run", name, "--walltime", "00:00:06", "--quiet", cwd=tmp_path)
+    again = protodisk("run", name, "--walltime", "00:00:12", "--quiet", cwd=tmp_path)
     assert again.returncode == 75
     assert Run.resume(tmp_path / "tiny").time_years > reached
 

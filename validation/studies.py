@@ -568,7 +568,7 @@ def study_seeds(report: Report, runs: list[RunData]) -> None:
     for data in runs:
         hold_run(report, data, check_pull=True)
     seed_scatter(report, runs, full=True)
-    history_figure(report, runs, "seeds", "Five seeds at 2e4: a, M_p and the budget rate")
+    history_figure(report, runs, "seeds", f"{len(runs)} seeds at 2e4: a, M_p and the budget rate")
 
 
 def study_physics_modes(report: Report, runs: list[RunData]) -> None:
