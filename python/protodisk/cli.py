@@ -627,7 +627,7 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--retry-failed",
         action="store_true",
-        help="run only the runs recorded as failed (and any never tried); keep the others",
+        help="run only the runs recorded as failed or stopped (and those never tried)",
     )
     sweep.add_argument("--quiet", action="store_true", help="no progress lines")
     sweep.set_defaults(action=_sweep)

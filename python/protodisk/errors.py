@@ -4,7 +4,7 @@ arguments, files read, run directories, the integration).
 Each kind has one class; the CLI turns a ``ProtodiskError`` into a
 one-paragraph message and the exit status of its kind (``exit_status``):
 2 for input that cannot be used (usage, run files, input files, run
-directories), 1 for a failure during a run.
+directories), 1 for a failure during a run, 128 + N for a stop by signal N.
 """
 
 from __future__ import annotations
@@ -51,3 +51,13 @@ class RunFailedError(ProtodiskError, RuntimeError):
     """Some runs of a suite failed; names them (the others finished)."""
 
     exit_status = 1
+
+
+class StoppedError(ProtodiskError, RuntimeError):
+    """A stop signal ended the work early, every checkpoint written; says how to go on."""
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = signum
+        #: 128 + the signal's number, as a shell reports a process the signal ended.
+        self.exit_status = 128 + signum

@@ -603,6 +603,7 @@ class Run:
         progress: bool = True,
         walltime_s: float | None = None,
         progress_every_s: float | None = None,
+        stop: Stop | None = None,
     ) -> RunSummary:
         """Advances whole base steps until the time reaches ``t_end_years``
         (the run ends on the first base-step boundary at or past it: see
@@ -621,6 +622,9 @@ class Run:
         ``progress``: a live line on a terminal, else (a batch job's log) a
         plain line to stderr and log.txt every ``progress_every_s`` seconds
         (default ``output.progress_every_seconds``).
+
+        ``stop``: a Stop that the caller may also set (a suite's run on a Dask
+        worker, stopped when its sweep is); the signals set it as well.
         """
         t_end_years = check_end_time(t_end_years)
         stops_at = self.end_time_reached(t_end_years)
@@ -637,7 +641,7 @@ class Run:
             walltime_s = parse_walltime(output.walltime)
         every_progress = progress_every_s or output.progress_every_seconds
         start = last_checkpoint = wallclock.monotonic()
-        stop = Stop(None)
+        stop = stop if stop is not None else Stop(None)
         engine_time = lambda: self.simulation._engine.time  # noqa: E731
         with self.directory.lock():
             if t_end_years != self.t_end_years:

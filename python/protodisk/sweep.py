@@ -45,6 +45,7 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from protodisk.config import ConfigError, RunFile, closest_hint, describe, fields_at, load_toml
+from protodisk.errors import StoppedError
 
 log = logging.getLogger(__name__)
 
@@ -221,8 +222,9 @@ STARTED = "started"  # computed from t = 0 to its end time (then analysed) in th
 RESUMED = "resumed"  # continued from its newest readable checkpoint to its end time
 SKIPPED = "skipped"  # already finished and analysed: nothing computed in this pass
 FAILED = "failed"  # raised: see error_type, error and time_reached_years
+STOPPED = "stopped"  # stopped by a signal with its checkpoint written: run the sweep again
 NOT_RUN = "not run"  # no record yet (only in tables read back before a run was tried)
-STATUSES = (STARTED, RESUMED, SKIPPED, FAILED, NOT_RUN)
+STATUSES = (STARTED, RESUMED, SKIPPED, FAILED, STOPPED, NOT_RUN)
 #: Statuses of a run that reached its end time and was analysed.
 COMPLETE = (STARTED, RESUMED, SKIPPED)
 
@@ -257,10 +259,13 @@ def _already_done(run: RunFile, run_dir: Path) -> bool:
     return before is not None and not changed_fields(before, run.model_dump(mode="json"))
 
 
-def execute_run(run_json: str, threads: int) -> dict:
+def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> dict:
     """Runs (or resumes, or skips) one suite run and returns its analysis row;
     never raises for a failure of the run: the row says ``status = "failed"``
-    with the error's type and text and the last simulated time reached.
+    with the error's type and text and the last simulated time reached. A
+    run stopped by a signal (to its worker process, or to the sweep, which
+    sets the Dask Variable ``stop_name``) writes its checkpoint and says
+    ``status = "stopped"``; one stopped before it began computes nothing.
 
     Called on a Dask worker; everything it needs is in its arguments and its
     run directory (started or resumed through ``run.start_or_resume``,
@@ -270,26 +275,35 @@ def execute_run(run_json: str, threads: int) -> dict:
     from protodisk.analysis.report import analyze_run
     from protodisk.run import start_or_resume
     from protodisk.run_directory import RunDirectory
+    from protodisk.stopping import Stop, stop_signals
+    from protodisk.suite_stop import heed_suite_stop
 
     run = RunFile.model_validate_json(run_json)
     run_dir = Path(run.output.run_dir)
     started = time.monotonic()
     job = None
+    stop = Stop(None)
+    stopped_at = None  # the simulated time [yr] at which a stopped run's checkpoint is
     try:
-        if _already_done(run, run_dir):
-            status = SKIPPED
+        with stop_signals(stop), heed_suite_stop(stop_name, stop):
+            if _already_done(run, run_dir):
+                status = SKIPPED
+            elif stop.is_set():
+                status = STOPPED
+            else:
+                job, how = start_or_resume(run, threads=threads)
+                with job:
+                    status = SKIPPED if how == "finished" else how
+                    if how != "finished":
+                        summary = job.run(run.t_end_years, progress=False, stop=stop)
+                        if summary.interrupted:
+                            status, stopped_at = STOPPED, summary.time_years
+        if status == STOPPED:
+            row = {"status": STOPPED, "error_type": None, "error": _stopped_how(stop, stopped_at)}
         else:
-            job, how = start_or_resume(run, threads=threads)
-            with job:
-                status = SKIPPED if how == "finished" else how
-                if how != "finished":
-                    summary = job.run(run.t_end_years, progress=False)
-                    if summary.interrupted:
-                        raise RuntimeError(
-                            f"interrupted at t = {summary.time_years:.6g} yr (checkpoint written)"
-                        )
-            analyze_run(run_dir)
-        row = {**analysis_row(run_dir), "status": status, "error_type": None, "error": None}
+            if job is not None:  # computed, or finished but not analysed in the last pass
+                analyze_run(run_dir)
+            row = {**analysis_row(run_dir), "status": status, "error_type": None, "error": None}
         reached = RunDirectory(run_dir).newest_checkpoint_time()
     except Exception as error:  # recorded in the table; the suite goes on
         log.warning("%s failed: %s: %s", run_dir, type(error).__name__, error)
@@ -303,6 +317,14 @@ def execute_run(run_json: str, threads: int) -> dict:
     row["time_reached_years"] = reached
     row["wall_s"] = time.monotonic() - started
     return row
+
+
+def _stopped_how(stop: Any, time_years: float | None) -> str:
+    """What stopped a run at ``time_years`` (None: before it began): a stopped row's "error"."""
+    why = _signal_name(stop.signal)
+    if time_years is None:
+        return f"stopped by {why} before it began (nothing computed in this pass)"
+    return f"stopped by {why} at t = {time_years:.6g} yr (checkpoint written)"
 
 
 def analysis_row(run_dir: Path) -> dict:
@@ -413,18 +435,24 @@ def run_suite(
             LocalCluster of ``workers`` processes (default: cores / threads per run).
         threads_per_run: engine threads of each run (default: the suite's).
         client: an existing ``distributed.Client`` (e.g. on a dask-jobqueue cluster).
-        retry_failed: run only the runs whose last record is "failed" (or that
-            have no record); the others keep their recorded rows, untouched.
+        retry_failed: run only the runs whose last record is "failed" or
+            "stopped" (or that have no record); the others keep their recorded
+            rows, untouched.
+
+    Raises StoppedError (after writing the table) when a stop signal ended the
+    pass: each run under way wrote its checkpoint, and the same call goes on.
     """
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
     threads = threads_per_run or suite.spec.threads_per_run
     records = {r.name: read_status(suite, r) for r in suite.runs}
     if retry_failed:
-        chosen = [r for r in suite.runs if (records[r.name] or {}).get("status", FAILED) == FAILED]
+        never_tried = {"status": NOT_RUN}
+        unfinished = (FAILED, STOPPED, NOT_RUN)
+        chosen = [r for r in suite.runs if (records[r.name] or never_tried)["status"] in unfinished]
     else:
         chosen = list(suite.runs)
     suite.directory.mkdir(parents=True, exist_ok=True)
-    results = _execute(suite, chosen, threads, scheduler, workers, client, progress)
+    results, stopped_by = _execute(suite, chosen, threads, scheduler, workers, client, progress)
     rows = []
     for r in suite.runs:
         if r.name in results:
@@ -434,7 +462,30 @@ def run_suite(
         rows.append({**row, "name": r.name, **r.parameters})
     table = _table(suite, rows)
     write_report(suite, table)
+    if stopped_by is not None:
+        raise _stopped_error(suite, table, stopped_by)
     return table
+
+
+def _stopped_error(suite: Suite, table: pd.DataFrame, signum: int) -> StoppedError:
+    """The error of a pass ended by signal ``signum``: where each stopped run is, how to go on."""
+    stopped = table[table["status"] == STOPPED]
+    where = "; ".join(
+        f"{row['name']} at {row['time_reached_years']:.6g} yr"
+        if pd.notna(row["time_reached_years"])
+        else f"{row['name']} not begun"
+        for _, row in stopped.iterrows()
+    )
+    return StoppedError(
+        f"{suite.path}: stopped by {_signal_name(signum)}: {len(stopped)} of {len(table)} runs "
+        f"stopped ({where}), their checkpoints written; the table lists every run; go on with: "
+        f"protodisk sweep {suite.path}",
+        signum,
+    )
+
+
+#: Seconds between the sweep's looks at its runs (and at its stop signals).
+_POLL_S = 0.2
 
 
 def _execute(
@@ -445,11 +496,20 @@ def _execute(
     workers: int | None,
     client: Any,
     progress: bool,
-) -> dict[str, dict]:
-    """Runs ``chosen`` on Dask; returns each run's row (recorded in its status file)."""
+) -> tuple[dict[str, dict], int | None]:
+    """Runs ``chosen`` on Dask; returns each run's row (recorded in its status
+    file) and the stop signal that ended the pass early (None: none did).
+
+    At a stop signal every run under way writes its checkpoint and stops, the
+    runs not begun stay as they were, and the pass returns once each has said
+    so; a second signal returns at once (a run still under way then keeps the
+    checkpoint it last wrote)."""
     if not chosen:
-        return {}
-    from distributed import Client, LocalCluster, as_completed
+        return {}, None
+    from distributed import Client, LocalCluster
+
+    from protodisk.stopping import Stop, stop_signals
+    from protodisk.suite_stop import RelayStopSignals, forget_stop, request_stop
 
     cluster = None
     own_client = client is None
@@ -469,47 +529,88 @@ def _execute(
         if progress:
             print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
     token = uuid.uuid4().hex[:8]
+    stop_name = f"protodisk-stop-{token}"
     results: dict[str, dict] = {}
+    stop = Stop(None, announcement=None)  # the sweep says what it does below
     try:
-        futures = {
-            client.submit(
-                execute_run,
-                r.run.model_dump_json(),
-                threads,
-                key=task_key(suite, r, token),
-                pure=False,
-            ): r
-            for r in chosen
-        }
-        tracker = _SuiteProgress(len(futures), progress)
-        for future in as_completed(futures):
-            r = futures[future]
-            try:
-                row = future.result()
-            except Exception as error:  # the worker died too often, or the task was lost
-                from protodisk.run_directory import RunDirectory
-
-                try:
-                    reached = RunDirectory(r.run_dir).newest_checkpoint_time()
-                except Exception:  # noqa: BLE001
-                    reached = None
-                row = {
-                    "status": FAILED,
-                    "error_type": type(error).__name__,
-                    "error": str(error) or repr(error),
-                    "time_reached_years": reached,
-                }
-            results[r.name] = row
-            write_status(suite, r, {**row, "name": r.name, **r.parameters})
-            # One run per worker thread: the rest wait in the scheduler's queue.
-            running = sum(client.nthreads().values()) if progress else 0
-            tracker.done(r.name, row["status"], running)
+        client.register_plugin(RelayStopSignals())
+        with stop_signals(stop):
+            pending = {
+                client.submit(
+                    execute_run,
+                    r.run.model_dump_json(),
+                    threads,
+                    stop_name,
+                    key=task_key(suite, r, token),
+                    pure=False,
+                ): r
+                for r in chosen
+            }
+            tracker = _SuiteProgress(len(pending), progress)
+            asked = False
+            while pending and stop.requests < 2:
+                if stop.is_set() and not asked:
+                    asked = True
+                    request_stop(stop_name, stop.signal, client)
+                    print(
+                        f"protodisk sweep: {_signal_name(stop.signal)}: each run under way "
+                        "writes its checkpoint and stops, the others stay as they are "
+                        "(a second signal ends the sweep at once)",
+                        file=sys.stderr,
+                    )
+                for future in [f for f in pending if f.done()]:
+                    r = pending.pop(future)
+                    results[r.name] = row = _row_of(future, r)
+                    write_status(suite, r, {**row, "name": r.name, **r.parameters})
+                    # One run per worker thread: the rest wait in the scheduler's queue.
+                    running = sum(client.nthreads().values()) if progress else 0
+                    tracker.done(r.name, row["status"], running)
+                if pending:
+                    time.sleep(_POLL_S)
     finally:
+        forget_stop(stop_name, client)
         if own_client:
             client.close()
         if cluster is not None:
             cluster.close()
-    return results
+    for r in pending.values():  # left at a second signal, perhaps still under way
+        results[r.name] = row = {
+            "status": STOPPED,
+            "error_type": None,
+            "error": f"left under way at a second {_signal_name(stop.signal)}",
+            "time_reached_years": _newest_checkpoint_time(r.run_dir),
+        }
+        write_status(suite, r, {**row, "name": r.name, **r.parameters})
+    return results, stop.signal
+
+
+def _signal_name(signum: int | None) -> str:
+    import signal
+
+    return signal.Signals(signum).name if signum is not None else "the wall-time budget"
+
+
+def _newest_checkpoint_time(run_dir: Path) -> float | None:
+    """The simulated time [yr] of a run's newest readable checkpoint (None: none)."""
+    from protodisk.run_directory import RunDirectory
+
+    try:
+        return RunDirectory(run_dir).newest_checkpoint_time()
+    except Exception:  # noqa: BLE001 - a row is written whatever the directory holds
+        return None
+
+
+def _row_of(future: Any, run: SuiteRun) -> dict:
+    """A finished task's row; a "failed" row when the task itself was lost."""
+    try:
+        return future.result()
+    except Exception as error:  # the worker died too often, or the task was lost
+        return {
+            "status": FAILED,
+            "error_type": type(error).__name__,
+            "error": str(error) or repr(error),
+            "time_reached_years": _newest_checkpoint_time(run.run_dir),
+        }
 
 
 def _table(suite: Suite, rows: list[dict]) -> pd.DataFrame:
