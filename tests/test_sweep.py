@@ -87,6 +87,16 @@ def test_a_four_run_suite_completes_with_its_parameters(tmp_path, cluster):
     assert set(again["status"]) == {"skipped"}
     assert [f.stat().st_mtime_ns for f in files] == stamps
     assert len(read_table(tmp_path / "suite.toml")) == 4
+    # A run analysed again by hand (another fit window): the report shows the new figures.
+    from protodisk.analysis.report import analyze_run
+
+    first = tmp_path / "tiny" / "runs" / stored["name"][0]
+    redone = analyze_run(first, window_years=(0.0, 0.4)).summary
+    assert redone["fit_window_kind"] == "given window"
+    row = read_table(tmp_path / "suite.toml").set_index("name").loc[stored["name"][0]]
+    assert row["fit_window_kind"] == "given window"
+    assert row["migration_rate_au_per_yr"] == redone["migration_rate_au_per_yr"]
+    assert row["status"] == "skipped"
 
 
 def test_a_killed_worker_resumes_its_run_from_the_checkpoint(tmp_path):

@@ -99,6 +99,34 @@ def test_symmetric_rings_exert_no_torque_and_a_ring_ahead_pulls_forward():
     assert ahead.density(edges) * np.diff(edges) == pytest.approx([ahead.inner, ahead.outer])
 
 
+def test_the_gas_pull_on_the_star_torques_the_orbit_about_the_star():
+    """Γ_ind: a ring centred on the star pulls it nowhere; a lump of gas off the
+    planet's axis pulls the star towards itself, and about the star the planet
+    feels the opposite pull. Checked against the engine's direct summation of
+    the star's acceleration, with every star pair softened with ε_* (SPEC §3)."""
+    ring_pos, ring_mass = ring(8.0)
+    lever = np.array([5.2, 0.0, 0.0])
+    centred = torque.indirect_torque(
+        STAR_POS + lever, PLANET_MASS, STAR_POS, 0.4, STAR_POS + ring_pos, ring_mass
+    )
+    planet_scale = PLANET_MASS * 5.2 * G_YEARS * ring_mass.sum() / 8.0**2
+    assert abs(centred) < 1e-12 * planet_scale
+    # A lump at +y pulls the star to +y; the planet at +x, moving to +y, is held back.
+    lump = STAR_POS + np.array([[0.0, 3.0, 0.2], [0.1, 3.1, -0.2]])
+    lump_mass = np.array([2e-4, 1e-4])
+    behind = torque.indirect_torque(STAR_POS + lever, PLANET_MASS, STAR_POS, 0.4, lump, lump_mass)
+    assert behind < 0
+    acc, _ = gravity.accelerations(
+        np.vstack([STAR_POS, lump]), [1.0, *lump_mass], [0.4, 0.4, 0.4], method="direct"
+    )
+    star_pull_y = acc[0, 1] * units.CODE_TIME_PER_YEAR**2
+    assert behind == pytest.approx(-PLANET_MASS * 5.2 * star_pull_y, rel=1e-10)
+    # Far from the star the pull is Newtonian: G m / d² from each lump particle.
+    distance = np.linalg.norm(lump - STAR_POS, axis=1)
+    newtonian_y = (G_YEARS * lump_mass * (lump - STAR_POS)[:, 1] / distance**3).sum()
+    assert behind == pytest.approx(-PLANET_MASS * 5.2 * newtonian_y, rel=1e-12)
+
+
 @pytest.mark.parametrize("fraction", [1.0, 1.5])
 def test_hill_exclusion_removes_exactly_the_gas_within_f_hill_radii(fraction):
     rng = np.random.default_rng(4)
@@ -201,6 +229,7 @@ def test_history_carries_torques_and_the_accreted_angular_momentum(tmp_path):
     assert history["torque_total"][1] == pytest.approx(direct.total, rel=1e-12)
     assert history["torque_total_excl_hill"][1] == 0.0  # every particle is inside r_H
     assert history["torque_inner"][1] == 0.0 and history["torque_outer"][1] == 0.0
+    assert history["torque_indirect"][1] == 0.0  # nor any gas outside to pull the star
     assert history["dadt_torque"][1] == 0.0
     # With Γ = 0 the budget is the accretion's alone.
     a, e = history["a_au"][1], history["e"][1]

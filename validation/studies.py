@@ -6,8 +6,9 @@ fewer particles and a short end time, made from their suite files.
 
 Every run is held to what holds at any resolution: finite rates and the
 angular-momentum budget identity of SPEC §8.10 (dadt_budget is the rate that
-torque_total_excl_hill + jdot_accreted imply, on the run's own numbers). At
-the full size each study adds its own checks: Γ + J̇_acc against the measured
+torque_total_excl_hill + torque_indirect + jdot_accreted imply, on the run's
+own numbers). At the full size each study adds its own checks: Γ + Γ_ind +
+J̇_acc against the measured
 da/dt, convergence with N, accretion against planet mass, migration linear in
 disk mass, the seed scatter, 2D/3D and self-gravity, the fragmentation
 threshold in Toomre Q. At the quick size the standard case's mean rate over
@@ -79,8 +80,8 @@ FINITE_ACCRETION_WHY = (
     "to the whole disk accreted in the run"
 )
 BUDGET_WHY = (
-    "dadt_budget is the SPEC §8.10 balance d/dt[M_p √(G(M_*+M_p)a(1−e²))] = Γ + J̇_acc "
-    "solved for ȧ; recomputed here from the run's own Γ (outside r_H), J̇_acc, a, e, M_p: "
+    "dadt_budget is the SPEC §8.10 balance d/dt[M_p √(G(M_*+M_p)a(1−e²))] = Γ + Γ_ind + J̇_acc "
+    "solved for ȧ; recomputed here from the run's own Γ (outside r_H), Γ_ind, J̇_acc, a, e, M_p: "
     f"equal to round-off ({ROUND_OFF:g} of the largest term)"
 )
 #: The signs of the disk's torques on the standard planet (SPEC §8.10): summary key,
@@ -102,7 +103,8 @@ TORQUE_SIGN_TINY = (
     "positive in 2 of 5 and the net positive in 2 of 5"
 )
 PULL_WHY = (
-    "if the budget of SPEC §8.10 closes, the fitted da/dt and the mean rate from Γ + J̇_acc "
+    "if the budget of SPEC §8.10 closes, the fitted da/dt and the mean rate from "
+    "Γ + Γ_ind + J̇_acc "
     f"over the same window differ by noise: within {PULL:g} combined standard errors (99.7%)"
 )
 
@@ -135,12 +137,16 @@ def load_run(name: str, run: RunFile, directory: Path) -> RunData:
 def budget_residual(history: pd.DataFrame, star_mass_msun: float) -> float:
     """The largest |ȧ_budget − dadt_budget| over the rows, relative to the largest
     term of the balance, where ȧ_budget is SPEC §8.10 solved for ȧ at fixed e and
-    M_*: ȧ = 2a[(Γ + J̇_acc)/L − Ṁ_p/M_p − Ṁ_p/(2(M_* + M_p))], L = M_p √(G(M_*+M_p)a(1−e²)),
+    M_*: ȧ = 2a[(Γ + Γ_ind + J̇_acc)/L − Ṁ_p/M_p − Ṁ_p/(2(M_* + M_p))], L = M_p √(G(M_*+M_p)a(1−e²)),
     Γ the torque outside r_H and Ṁ_p over the interval since the previous row."""
     t = history["time_years"].to_numpy()
     a, e = history["a_au"].to_numpy(), history["e"].to_numpy()
     mass = units.mjup_to_msun(history["mass_mjup"].to_numpy())
-    gain = history["torque_total_excl_hill"].to_numpy() + history["jdot_accreted"].to_numpy()
+    gain = (
+        history["torque_total_excl_hill"].to_numpy()
+        + history["torque_indirect"].to_numpy()
+        + history["jdot_accreted"].to_numpy()
+    )
     momentum = mass * np.sqrt(G_YEARS * (star_mass_msun + mass) * a * (1.0 - e**2))
     mass_rate = np.concatenate([[math.nan], np.diff(mass) / np.diff(t)])
     terms = np.stack(
@@ -163,21 +169,29 @@ def budget_residual(history: pd.DataFrame, star_mass_msun: float) -> float:
 def budget_pull(data: RunData) -> tuple[float, float, float]:
     """(pull, rate from the budget, its standard error): the fitted da/dt less
     the mean of dadt_budget over the fit window, over their combined standard
-    errors (the fit's bootstrap error, the window's standard error of the mean)."""
+    errors (the fit's bootstrap error; the budget's from the scatter of its
+    whole-orbit means, as ``settled_mean``: the indirect torque swings over
+    the disk's lopsided modes and correlates rows over an orbit or more; from
+    the rows' own scatter when the window holds fewer than two whole orbits)."""
     s, h = data.summary, data.history
     low, high = s["fit_window_years"]
     t, rate = h["time_years"].to_numpy(), h["dadt_budget"].to_numpy()
-    chosen = rate[(t >= low) & (t <= high) & np.isfinite(rate)]
+    inside = (t >= low) & (t <= high) & np.isfinite(rate)
+    chosen = rate[inside]
     if len(chosen) < 2:
         return math.nan, math.nan, math.nan
-    mean, error = float(chosen.mean()), float(chosen.std(ddof=1) / math.sqrt(len(chosen)))
+    a0 = data.run.planets[0].semi_major_axis_au
+    period = a0**1.5 / math.sqrt(data.run.star.mass_msun)
+    mean, error = settled_mean(h[inside], "dadt_budget", low, period)
+    if not math.isfinite(error):
+        error = float(chosen.std(ddof=1) / math.sqrt(len(chosen)))
     combined = math.hypot(s["migration_rate_error_au_per_yr"], error)
     return (s["migration_rate_au_per_yr"] - mean) / combined, mean, error
 
 
 def hold_run(report: Report, data: RunData, check_pull: bool) -> None:
     """The figures every run is held to: finite rates, the budget identity;
-    Γ + J̇_acc against the fitted da/dt (a check when ``check_pull``)."""
+    Γ + Γ_ind + J̇_acc against the fitted da/dt (a check when ``check_pull``)."""
     s, r = data.summary, data.run
     a0 = r.planets[0].semi_major_axis_au if r.planets else 5.2
     speed = a0 / (a0**1.5 / math.sqrt(r.star.mass_msun))
@@ -210,7 +224,7 @@ def hold_run(report: Report, data: RunData, check_pull: bool) -> None:
     )
     pull, rate, error = budget_pull(data)
     report.number(
-        f"{label}: da/dt from Γ + J̇_acc over the fit window",
+        f"{label}: da/dt from Γ + Γ_ind + J̇_acc over the fit window",
         rate,
         "AU/yr",
         f"± {error:.2g} (standard error); fitted da/dt {s['migration_rate_au_per_yr']:.3g} ± "
@@ -247,7 +261,7 @@ def hold_theory(report: Report, label: str, rate: float, theory: float | None, c
 
 
 def history_figure(report: Report, runs: list[RunData], stem: str, caption: str) -> None:
-    """a(t), M_p(t) and the rate from Γ + J̇_acc against time, one line per run."""
+    """a(t), M_p(t) and the rate from Γ + Γ_ind + J̇_acc against time, one line per run."""
     figure, (top, middle, bottom) = plt.subplots(3, 1, sharex=True, figsize=(6.4, 7.6))
     for data in runs:
         h = data.history
@@ -361,6 +375,7 @@ def study_standard(report: Report, runs: list[RunData]) -> None:
             ("torque_total_excl_hill_msun_au2_per_yr2", "Γ outside r_H"),
             ("torque_inner_msun_au2_per_yr2", "Γ of the inner disk"),
             ("torque_outer_msun_au2_per_yr2", "Γ of the outer disk"),
+            ("torque_indirect_msun_au2_per_yr2", "Γ_ind (the gas's pull on the star)"),
             ("jdot_accreted_msun_au2_per_yr2", "J̇_acc"),
         ):
             value = math.nan if s[key] is None else s[key]
@@ -811,7 +826,7 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
         else:
             report.number(label, float(rate.mean()), "AU/yr", f"linear theory {theory:.3g}")
         report.number(
-            "fixed planet: da/dt that Γ + J̇_acc would give, settled mean",
+            "fixed planet: da/dt that Γ + Γ_ind + J̇_acc would give, settled mean",
             float(h.loc[h["time_years"] >= start, "dadt_budget"].mean()),
             "AU/yr",
             "the gas the held planet captures brings its angular momentum too (SPEC §8.10)",

@@ -355,6 +355,7 @@ SUMMARY_COLUMNS = (
     "torque_total_excl_hill_msun_au2_per_yr2",
     "torque_inner_msun_au2_per_yr2",
     "torque_outer_msun_au2_per_yr2",
+    "torque_indirect_msun_au2_per_yr2",
     "jdot_accreted_msun_au2_per_yr2",
     "migration_rate_from_torque_au_per_yr",
     "migration_rate_from_budget_au_per_yr",
@@ -657,7 +658,9 @@ class _SuiteProgress:
 
 def read_table(suite: Suite | str | Path) -> pd.DataFrame:
     """The table of every run of a suite, from their status records (a run without
-    one but finished and analysed is "skipped", else "not run"); computes nothing."""
+    one but finished and analysed is "skipped", else "not run"), a complete
+    run's figures from its analysis as it now is (``protodisk analyze`` may
+    have redone it); computes nothing."""
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
     rows = []
     for r in suite.runs:
@@ -667,6 +670,8 @@ def read_table(suite: Suite | str | Path) -> pd.DataFrame:
                 row = {**analysis_row(r.run_dir), "status": SKIPPED}
             else:
                 row = {"status": NOT_RUN}
+        elif row["status"] in COMPLETE and (r.run_dir / "analysis" / "summary.json").is_file():
+            row = {**row, **analysis_row(r.run_dir)}
         rows.append({**row, "name": r.name, **r.parameters})
     return _table(suite, rows)
 

@@ -29,6 +29,7 @@ COLUMNS = (
     "torque_total_excl_hill",
     "torque_inner",
     "torque_outer",
+    "torque_indirect",
     "jdot_accreted",
     "dadt_torque",
     "dadt_budget",
@@ -74,6 +75,18 @@ def snapshot_state(path: Path, planet: int) -> SnapshotState:
     torques = torque.planet_torques(
         snap, planet, hill_radius_au=envelope.hill_radius_au, a_au=orbit.a_au
     )
+    # The star's pull by the gas outside the exclusion torques the envelope's
+    # heliocentric orbit as a whole (the envelope's own pull on the star is in
+    # the two-body orbit, through M_* + M_p).
+    outside = torques.outside_hill
+    indirect = torque.indirect_torque(
+        envelope.centre_au,
+        envelope.mass_msun,
+        star["pos"][0],
+        float(star["softening"][0]),
+        gas["pos"][outside],
+        gas["mass"][outside],
+    )
     by_id = np.argsort(gas["id"], kind="stable")
     momentum = torque.angular_momentum_z(
         gas["pos"][by_id], gas["vel"][by_id], gas["mass"][by_id], star["pos"][0], star["vel"][0]
@@ -90,6 +103,7 @@ def snapshot_state(path: Path, planet: int) -> SnapshotState:
         torques.total_excl_hill,
         torques.inner,
         torques.outer,
+        indirect,
     )
     return SnapshotState(
         row, float(star["mass"][0]), envelope.member_ids, gas["id"][by_id], momentum
@@ -99,10 +113,12 @@ def snapshot_state(path: Path, planet: int) -> SnapshotState:
 def budget_columns(earlier: SnapshotState | None, later: SnapshotState) -> tuple:
     """(jdot_accreted, dadt_torque, dadt_budget) of a snapshot's row: J̇_acc and
     Ṁ_p over the interval since the earlier snapshot (NaN for the first), the
-    rates from the disk's torque (outside r_H) and from the whole budget."""
+    rate from the disk's torque (outside r_H) and that from the whole budget,
+    the indirect torque included."""
     now = dict(zip(COLUMNS, later.row, strict=False))
     a, e, mass = now["a_au"], now["e"], units.mjup_to_msun(now["mass_mjup"])
     disk_torque = now["torque_total_excl_hill"]
+    heliocentric_torque = disk_torque + now["torque_indirect"]
     from_torque = float(torque.dadt_torque(a, e, mass, later.star_mass_msun, disk_torque))
     if earlier is None:
         return math.nan, from_torque, math.nan
@@ -114,7 +130,9 @@ def budget_columns(earlier: SnapshotState | None, later: SnapshotState) -> tuple
         earlier.angular_momentum_of(joined), later.angular_momentum_of(left), interval
     )
     mass_rate = (mass - units.mjup_to_msun(before["mass_mjup"])) / interval
-    budget = torque.dadt_budget(a, e, mass, later.star_mass_msun, disk_torque, jdot, mass_rate)
+    budget = torque.dadt_budget(
+        a, e, mass, later.star_mass_msun, heliocentric_torque, jdot, mass_rate
+    )
     return jdot, from_torque, float(budget)
 
 

@@ -180,6 +180,31 @@ def planet_torques(
     )
 
 
+def indirect_torque(
+    body_pos: ArrayLike,
+    body_mass: float,
+    star_pos: ArrayLike,
+    star_softening: float,
+    gas_pos: ArrayLike,
+    gas_mass: ArrayLike,
+) -> float:
+    """z torque about the star (Msun AU² yr⁻²) on a body of mass ``body_mass``
+    (Msun) at ``body_pos`` (AU) from the gas's pull on the star: the star is a
+    particle the gas accelerates (a_*), so about the star the body feels −a_*
+    besides the gas's own pull, and Γ_ind = −M ((r − r_*) × a_*)_z. Every pair
+    with the star is softened with ε_* (``star_softening``, AU; SPEC §3).
+
+    The orbit about the star that the analysis measures changes by Γ + Γ_ind,
+    not by Γ alone: a lopsided disk (its m = 1 part) pulls the star off the
+    disk's centre and torques the planet's heliocentric orbit through it."""
+    gas_mass = np.asarray(gas_mass, dtype=float)
+    star_pull = softened_accelerations(
+        star_pos, star_softening, gas_pos, gas_mass, np.full(len(gas_mass), star_softening)
+    ).sum(axis=0)
+    lever = np.asarray(body_pos, dtype=float) - np.asarray(star_pos, dtype=float)
+    return float(-body_mass * (lever[0] * star_pull[1] - lever[1] * star_pull[0]) * TORQUE_PER_CODE)
+
+
 def angular_momentum_z(
     pos: ArrayLike, vel: ArrayLike, mass: ArrayLike, star_pos: ArrayLike, star_vel: ArrayLike
 ) -> np.ndarray:
