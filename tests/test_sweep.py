@@ -171,6 +171,7 @@ def test_example_suites_expand(path):
         "fragmentation": 7,
         "timestep_eta": 6,
         "fixed_orbit": 2,
+        "budget_cadence": 2,
     }
     assert len(suite.runs) == runs[suite.spec.name]
     assert len({r.run_dir for r in suite.runs}) == len(suite.runs)

@@ -5,7 +5,6 @@ number labelled as information; a figure outside its band fails the report."""
 import math
 import re
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -118,12 +117,12 @@ def test_changes_per_decade_fall_for_any_power_law_however_n_is_spaced():
 
 
 @pytest.fixture(scope="module")
-def tiny_run():
-    """One run of the standard case at the tiny size (its analysis, loaded)."""
+def tiny_run(tmp_path_factory):
+    """One run of the standard case at the tiny size (its analysis, loaded; its
+    directory kept for the module, for the studies that read its snapshots)."""
     import studies
 
-    with tempfile.TemporaryDirectory() as folder:
-        (data,) = studies.small_runs("tiny", Path(folder), threads=1, seeds=[1])
+    (data,) = studies.small_runs("tiny", tmp_path_factory.mktemp("tiny"), threads=1, seeds=[1])
     return data
 
 
@@ -295,6 +294,10 @@ def test_every_full_study_writes_its_figures_from_runs(tiny_run, tmp_path):
         "physics_modes": [
             copy(f"{d}-{g}", k, physics={"two_d": d, "self_gravity": g})
             for k, (d, g) in enumerate([(False, False), (False, True), (True, False), (True, True)])
+        ],
+        "budget_cadence": [
+            copy("half-step", 0, numerics={"base_step_years": 8.0 / (2.0 * math.pi)}),
+            copy("default-step", 1),
         ],
     }
     for fixed in (True, False):

@@ -33,7 +33,7 @@ import pandas as pd
 from common import Report, arguments, plt, run
 from migration import MINIMUM_ORBITS, accretion_floor, migration_band, orbits_at_planet
 
-from protodisk import Run, ic, units
+from protodisk import Run, analysis, ic, units
 from protodisk.analysis.rates import fit_line
 from protodisk.analysis.report import analyze_run
 from protodisk.analysis.torque import planet_torques
@@ -54,6 +54,7 @@ STUDIES = {
     "physics_modes": ("physics_modes", "2D against 3D, self-gravity off against on"),
     "fragmentation": ("fragmentation", "Fragmentation of the unstable disk against Toomre Q"),
     "fixed_orbit": ("fixed_orbit", "The torque on a fixed orbit against the free planet's"),
+    "budget_cadence": ("budget_cadence", "The angular-momentum budget against the base step"),
 }
 #: Tiny and quick sizes: gas particles, end time (yr) and seeds of the standard case run here.
 SIZES = {"tiny": (1500, 7.6, [1, 2]), "quick": (10_000, 51.0, [1, 2, 3])}
@@ -273,7 +274,7 @@ def history_figure(report: Report, runs: list[RunData], stem: str, caption: str)
         bottom.axhline(data.summary["migration_rate_au_per_yr"], lw=0.8, ls="--", color=colour)
     top.set_ylabel("a [AU]")
     middle.set_ylabel("M_p [M_Jup]")
-    bottom.set_ylabel("da/dt from Γ + dJ_acc/dt [AU/yr]\n(dashed: fitted da/dt)")
+    bottom.set_ylabel("da/dt from Γ + Γ_ind + dJ_acc/dt [AU/yr]\n(dashed: fitted da/dt)")
     bottom.set_xlabel("t [yr]")
     if len(runs) <= 8:
         top.legend(fontsize=7)
@@ -872,6 +873,63 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
     report.figure(figure, "fixed_orbit", "The disk's torques on the fixed and the free planet")
 
 
+#: Snapshot strides of the budget-against-spacing study: every snapshot, every 2nd, 4th.
+BUDGET_STRIDES = (1, 2, 4)
+
+
+def budget_by_spacing(data: RunData) -> list[tuple[float, float, float]]:
+    """(spacing [yr], budget da/dt, its standard error [AU/yr]) over the fit window,
+    from every k-th snapshot for each k of BUDGET_STRIDES (errors as budget_pull's)."""
+    low, high = data.summary["fit_window_years"]
+    a0 = data.run.planets[0].semi_major_axis_au
+    period = a0**1.5 / math.sqrt(data.run.star.mass_msun)
+    rows = []
+    for every in BUDGET_STRIDES:
+        h = data.history if every == 1 else analysis.planet_history(data.directory, every=every)
+        t = h["time_years"]
+        inside = h[(t >= low) & (t <= high) & np.isfinite(h["dadt_budget"])]
+        if len(inside) < 2:
+            continue
+        mean, error = settled_mean(inside, "dadt_budget", low, period)
+        rows.append((float(inside["time_years"].diff().median()), mean, error))
+    return rows
+
+
+def study_budget_cadence(report: Report, runs: list[RunData]) -> None:
+    """The budget at the base step of each run and from every 2nd and 4th snapshot.
+    J̇_acc takes a joining particle's angular momentum at the snapshot before it
+    joins, so its error is of first order in the spacing: halving the base step
+    (and the snapshot spacing with it) shows whether the budget's deficit is that."""
+    figure, axis = plt.subplots(figsize=(6.4, 4.0))
+    for data in runs:
+        hold_run(report, data, check_pull=True)
+        fitted = data.summary["migration_rate_au_per_yr"]
+        rows = budget_by_spacing(data)
+        for spacing, mean, error in rows:
+            report.number(
+                f"{data.name}: budget da/dt from snapshots {spacing:.3g} yr apart",
+                mean,
+                "AU/yr",
+                f"± {error:.2g} (whole-orbit means); fitted da/dt {fitted:.3g}",
+            )
+        if len(rows) >= 2:
+            report.number(
+                f"{data.name}: budget da/dt extrapolated to no spacing, 2B(Δ) − B(2Δ)",
+                2.0 * rows[0][1] - rows[1][1],
+                "AU/yr",
+                "the first-order error of J̇_acc removed, if first order it is",
+            )
+        if not rows:
+            continue
+        spacing, mean, error = (np.array(column) for column in zip(*rows, strict=True))
+        drawn = axis.errorbar(spacing, mean, error, fmt="o-", capsize=3, label=data.name)
+        axis.axhline(fitted, ls="--", lw=0.8, color=drawn.lines[0].get_color())
+    axis.set_xlabel("spacing of the snapshots the budget is taken from [yr]")
+    axis.set_ylabel("da/dt from Γ + Γ_ind + J̇_acc [AU/yr]\n(dashed: fitted da/dt)")
+    axis.legend(fontsize=7)
+    report.figure(figure, "budget_cadence", "The budget's da/dt against the snapshot spacing")
+
+
 STUDY_FUNCTIONS: dict[str, Callable[[Report, list[RunData]], None]] = {
     "standard": study_standard,
     "long": study_long,
@@ -882,6 +940,7 @@ STUDY_FUNCTIONS: dict[str, Callable[[Report, list[RunData]], None]] = {
     "physics_modes": study_physics_modes,
     "fragmentation": study_fragmentation,
     "fixed_orbit": study_fixed_orbit,
+    "budget_cadence": study_budget_cadence,
 }
 
 

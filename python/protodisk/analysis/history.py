@@ -136,19 +136,27 @@ def budget_columns(earlier: SnapshotState | None, later: SnapshotState) -> tuple
     return jdot, from_torque, float(budget)
 
 
-def planet_history(run: str | Path, planet: int = 0, workers: int = 2) -> pd.DataFrame:
+def planet_history(
+    run: str | Path, planet: int = 0, workers: int = 2, every: int = 1
+) -> pd.DataFrame:
     """A pandas DataFrame of the planet through a run's snapshots (a run
     directory, its snapshots/ folder, or a folder of *.h5), one row per
     snapshot (columns and units in docs/formats.md), computed in parallel and
     cached in RUN/analysis/history_planet{N}.csv (recomputed when any snapshot
-    is newer than the cache, or the cache lacks a column)."""
+    is newer than the cache, or the cache lacks a column).
+
+    ``every`` = k > 1 takes every k-th snapshot from the first (J̇_acc and
+    the budget then come from k times the spacing: how they depend on it);
+    such a history is not cached."""
     from protodisk.render.movie import snapshot_files
 
+    if not (isinstance(every, int) and every >= 1):
+        raise ValueError(f"every = {every!r}: expected a whole number >= 1")
     run = Path(run)
-    files = snapshot_files(run)
+    files = snapshot_files(run)[::every]
     cache = (run if run.is_dir() else run.parent) / "analysis" / f"history_planet{planet}.csv"
     newest = max(f.stat().st_mtime for f in files)
-    if cache.is_file() and cache.stat().st_mtime >= newest:
+    if every == 1 and cache.is_file() and cache.stat().st_mtime >= newest:
         cached = pd.read_csv(cache)
         if len(cached) == len(files) and list(cached.columns) == list(COLUMNS):
             return cached
@@ -158,6 +166,7 @@ def planet_history(run: str | Path, planet: int = 0, workers: int = 2) -> pd.Dat
             rows.append(state.row + budget_columns(earlier, state))
             earlier = state
     history = pd.DataFrame(rows, columns=list(COLUMNS))
-    with atomic_path(cache) as temporary:
-        history.to_csv(temporary, index=False)
+    if every == 1:
+        with atomic_path(cache) as temporary:
+            history.to_csv(temporary, index=False)
     return history.astype({"n_members": np.int64})
