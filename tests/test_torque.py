@@ -295,3 +295,20 @@ def test_analyze_writes_the_torque_density_figures_and_window_means(tmp_path):
     ):
         assert report.summary[key] == pytest.approx(window[column].mean(), rel=1e-12)
     assert "from the torque" in report.sentence()
+
+
+def test_a_history_from_every_other_snapshot_has_their_rows_and_is_not_cached(tmp_path):
+    from test_cli_analyze import write_run
+
+    run = write_run(tmp_path / "run")
+    full = analysis.planet_history(run)
+    cache = run / "analysis" / "history_planet0.csv"
+    stamp = cache.stat().st_mtime_ns
+    half = analysis.planet_history(run, every=2)
+    assert half["time_years"].tolist() == full["time_years"][::2].tolist()
+    # What one snapshot gives is the same; J̇_acc and the budget span two intervals.
+    for column in ("a_au", "mass_mjup", "torque_total", "torque_indirect", "dadt_torque"):
+        assert half[column].tolist() == full[column][::2].tolist(), column
+    assert cache.stat().st_mtime_ns == stamp and len(pd.read_csv(cache)) == len(full)
+    with pytest.raises(ValueError, match="every = 0"):
+        analysis.planet_history(run, every=0)
