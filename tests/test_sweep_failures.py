@@ -207,3 +207,30 @@ def test_two_suites_with_the_same_run_names_share_a_client(tmp_path, scheduler):
         for r in suite.runs:
             assert r.run_dir.is_relative_to(path.parent)
             assert (r.run_dir / "analysis" / "summary.json").is_file()
+
+
+def test_the_progress_of_the_runs_under_way_comes_from_their_diagnostics(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    from protodisk.sweep import _last_time_years, _SuiteProgress
+
+    diagnostics = tmp_path / "run" / "diagnostics.csv"
+    diagnostics.parent.mkdir()
+    assert _last_time_years(diagnostics) is None
+    diagnostics.write_text("time_years,kinetic\n")
+    assert _last_time_years(diagnostics) is None
+    rows = "".join(f"{2.5 * k},1.0\n" for k in range(1, 2000))  # longer than the tail read
+    diagnostics.write_text("time_years,kinetic\n" + rows + "5000.0,1")  # the last row half-written
+    assert _last_time_years(diagnostics) == 2.5 * 1999
+    run = SimpleNamespace(
+        name="seed-1", run_dir=diagnostics.parent, run=SimpleNamespace(t_end_years=6000.0)
+    )
+    tracker = _SuiteProgress(total=1, enabled=True, every_s=0.0)
+    tracker.under_way([run])  # the first look: nothing to compare with yet
+    assert capsys.readouterr().err == ""
+    diagnostics.write_text("time_years,kinetic\n" + rows + "5000.0,1\n")
+    tracker.under_way([run])
+    line = capsys.readouterr().err
+    assert line.startswith("[under way] seed-1 5000.0/6000 yr (") and "yr/h, ETA" in line
+    tracker.under_way([run])  # not moved since: left out
+    assert capsys.readouterr().err == ""

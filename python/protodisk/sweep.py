@@ -547,7 +547,8 @@ def _execute(
                 ): r
                 for r in chosen
             }
-            tracker = _SuiteProgress(len(pending), progress)
+            every_s = chosen[0].run.output.progress_every_seconds
+            tracker = _SuiteProgress(len(pending), progress, every_s)
             asked = False
             while pending and stop.requests < 2:
                 if stop.is_set() and not asked:
@@ -567,6 +568,7 @@ def _execute(
                     running = sum(client.nthreads().values()) if progress else 0
                     tracker.done(r.name, row["status"], running)
                 if pending:
+                    tracker.under_way(list(pending.values()))
                     time.sleep(_POLL_S)
     finally:
         forget_stop(stop_name, client)
@@ -633,12 +635,43 @@ def failed_runs(table: pd.DataFrame) -> pd.DataFrame:
 
 
 class _SuiteProgress:
-    """Runs done, running and queued with an ETA, a line per finished run."""
+    """Runs done, running and queued with an ETA, a line per finished run; and
+    every ``every_s`` seconds a line on the runs under way (``under_way``)."""
 
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.enabled = total, enabled
+    def __init__(self, total: int, enabled: bool, every_s: float = 60.0) -> None:
+        self.total, self.enabled, self.every_s = total, enabled, every_s
         self.finished = 0
-        self.start = time.monotonic()
+        self.start = self.last_report = time.monotonic()
+        #: Run name → (time.monotonic(), simulated years) when last looked at.
+        self.seen: dict[str, tuple[float, float]] = {}
+
+    def under_way(self, runs: list[SuiteRun]) -> None:
+        """A line with each computing run's simulated time, rate and ETA, from the
+        last row of its diagnostics.csv; a run whose time has not moved since
+        the last look (queued, or building its disk) is left out."""
+        now = time.monotonic()
+        if not self.enabled or now - self.last_report < self.every_s:
+            return
+        self.last_report = now
+        from protodisk.progress import format_duration
+
+        parts = []
+        for r in runs:
+            reached = _last_time_years(r.run_dir / "diagnostics.csv")
+            if reached is None:
+                continue
+            before = self.seen.get(r.name)
+            self.seen[r.name] = (now, reached)
+            if before is None or reached <= before[1]:
+                continue
+            years_per_hour = (reached - before[1]) / ((now - before[0]) / 3600.0)
+            eta = max(0.0, r.run.t_end_years - reached) / years_per_hour * 3600.0
+            parts.append(
+                f"{r.name} {reached:.1f}/{r.run.t_end_years:g} yr "
+                f"({years_per_hour:.3g} yr/h, ETA {format_duration(eta)})"
+            )
+        if parts:
+            print("[under way] " + "; ".join(parts), file=sys.stderr)
 
     def done(self, name: str, status: str, running: int) -> None:
         self.finished += 1
@@ -654,6 +687,26 @@ class _SuiteProgress:
             f"{left - min(running, left)} queued, ETA {format_duration(eta)}",
             file=sys.stderr,
         )
+
+
+def _last_time_years(diagnostics: Path) -> float | None:
+    """The simulated time [yr] of the last whole row of a diagnostics.csv (None:
+    no such file or row yet); reads only the file's end."""
+    try:
+        with diagnostics.open("rb") as f:
+            start = max(0, f.seek(0, 2) - 8192)
+            f.seek(start)
+            tail = f.read().decode("ascii", errors="replace")
+    except OSError:
+        return None
+    # The first line of a tail may be cut; a row being appended has no newline yet.
+    lines = tail.split("\n")[1 if start else 0 : -1]
+    for line in reversed(lines):
+        try:
+            return float(line.split(",", 1)[0])
+        except ValueError:  # the header
+            continue
+    return None
 
 
 def read_table(suite: Suite | str | Path) -> pd.DataFrame:
