@@ -16,10 +16,10 @@ from pydantic import ValidationError
 
 from protodisk import Run, Snapshot, units
 from protodisk.analysis.orbit import planet_orbit
-from protodisk.analysis.torque import planet_torques
+from protodisk.analysis.torque import indirect_torque, planet_torques
 from protodisk.cli import main
 from protodisk.config import SimulationConfig
-from protodisk.errors import ConfigError
+from protodisk.errors import ConfigError, RunDirectoryError
 from protodisk.ic.disk import disk
 from protodisk.ic.models import Disk, Planet, Star
 from protodisk.run import TORQUE_COLUMNS
@@ -69,6 +69,17 @@ def test_one_row_per_base_step_equal_to_the_snapshot_torques(tmp_path):
                 ("torque_inner", expected.inner),
                 ("torque_outer", expected.outer),
                 ("a_au", planet_orbit(snap, planet).a_au),
+                (
+                    "torque_indirect",
+                    indirect_torque(
+                        snap.planets["pos"][planet],
+                        snap.planets["mass"][planet],
+                        snap.star["pos"][0],
+                        snap.star["softening"][0],
+                        snap.gas["pos"][expected.outside_hill],
+                        snap.gas["mass"][expected.outside_hill],
+                    ),
+                ),
                 ("mass_mjup", units.msun_to_mjup(snap.planets["mass"][planet])),
             ]:
                 assert row[column] == pytest.approx(value, rel=1e-12, abs=0), (k, column)
@@ -119,6 +130,27 @@ def test_a_stopped_and_resumed_run_writes_the_same_table(tmp_path):
     straight, again = csv_texts(tmp_path / "a"), csv_texts(run_dir)
     assert list(straight) == ["torque_planet0.csv", "torque_planet1.csv"]
     assert straight == again
+
+
+def test_a_torque_table_begun_by_an_older_version_keeps_its_columns(tmp_path):
+    # A table from before torque_indirect: the resumed run writes the columns its
+    # header names, with the values a run never stopped writes in them.
+    end = 2 * BASE_STEP_YEARS
+    Run.start(tiny_disk([Planet()]), config(tmp_path / "a")).run(end, progress=False)
+    run_dir = tmp_path / "b"
+    Run.start(tiny_disk([Planet()]), config(run_dir)).run(BASE_STEP_YEARS, progress=False)
+    path = run_dir / "analysis" / "torque_planet0.csv"
+    older = [c for c in TORQUE_COLUMNS if c != "torque_indirect"]
+    torque_table(run_dir, 0)[older].to_csv(path, index=False)
+    Run.resume(run_dir).run(end, progress=False)
+    resumed, straight = torque_table(run_dir, 0), torque_table(tmp_path / "a", 0)
+    assert list(resumed.columns) == older
+    assert resumed.to_numpy().tolist() == straight[older].to_numpy().tolist()
+    # A column this version does not know (a newer version's file) is refused by
+    # name on resuming, before any step.
+    path.write_text("time_years,torque_future\n")
+    with pytest.raises(RunDirectoryError, match="torque_future"):
+        Run.resume(run_dir)
 
 
 def test_a_checkpoint_from_before_torque_rows_and_fixed_orbits_resumes(tmp_path):

@@ -67,13 +67,15 @@ CHECKPOINT_ATTRIBUTES = (
 #: Attributes a checkpoint may lack (written from before they existed), with
 #: what they mean then: no torque rows, the next torque row one interval on.
 OPTIONAL_CHECKPOINT_ATTRIBUTES = {"torque_rows": 0, "next_torque_time": math.nan}
-#: Columns of RUN/analysis/torque_planet{N}.csv: torques in Msun AU² yr⁻².
+#: Columns of RUN/analysis/torque_planet{N}.csv: torques in Msun AU² yr⁻². A file
+#: begun by an older version keeps the columns its header names.
 TORQUE_COLUMNS = (
     "time_years",
     "torque_total",
     "torque_total_excl_hill",
     "torque_inner",
     "torque_outer",
+    "torque_indirect",
     "a_au",
     "mass_mjup",
 )
@@ -244,8 +246,8 @@ class Run:
             self._load_checkpoint(allow_version_change)
             # Reading a checkpoint takes about as long as writing one.
             self._checkpoint_s = wallclock.monotonic() - began
+            self._truncate_torques()  # first: it may refuse the run, before any file changes
             self._truncate_diagnostics()
-            self._truncate_torques()
             self._log_event(
                 f"resumed at t = {self.time_years:.6g} yr (base step {self.base_steps})"
             )
@@ -540,7 +542,7 @@ class Run:
         the engine's arrays (no Snapshot built), gas in id order as in a
         snapshot so that the sums are the same."""
         from protodisk.analysis.orbit import orbital_elements
-        from protodisk.analysis.torque import gas_torques, split_torques
+        from protodisk.analysis.torque import gas_torques, indirect_torque, split_torques
         from protodisk.ic.disk import hill_radius
 
         engine = self.simulation._engine
@@ -575,24 +577,39 @@ class Run:
             orbit = orbital_elements(
                 pos - star_pos, bodies["vel"][k] - star_vel, units.G * (star_mass + mass)
             )
-            row = [
-                self.time_years,
-                torques.total,
-                torques.total_excl_hill,
-                torques.inner,
-                torques.outer,
-                orbit.a_au,
-                units.msun_to_mjup(mass),
-            ]
+            outside = torques.outside_hill
+            values = {
+                "time_years": self.time_years,
+                "torque_total": torques.total,
+                "torque_total_excl_hill": torques.total_excl_hill,
+                "torque_inner": torques.inner,
+                "torque_outer": torques.outer,
+                "torque_indirect": indirect_torque(
+                    pos,
+                    mass,
+                    star_pos,
+                    float(bodies["softening"][0]),
+                    gas["pos"][outside],
+                    gas["mass"][outside],
+                ),
+                "a_au": orbit.a_au,
+                "mass_mjup": units.msun_to_mjup(mass),
+            }
             path = self.torque_path(planet)
-            if not path.exists() or path.stat().st_size == 0:
-                atomic.append_line(path, ",".join(TORQUE_COLUMNS))
-            atomic.append_line(path, ",".join(repr(float(v)) for v in row))
+            columns = _table_header(path)
+            if columns is None:
+                columns = TORQUE_COLUMNS
+                atomic.append_line(path, ",".join(columns))
+            atomic.append_line(path, ",".join(repr(float(values[c])) for c in columns))
         self._torque_rows += 1
 
     def _truncate_torques(self) -> None:
-        """Drops torque rows written after the checkpoint (they will be redone)."""
-        for path in sorted(self.directory.analysis.glob("torque_planet*.csv")):
+        """Drops torque rows written after the checkpoint (they will be redone);
+        refuses a table with columns this version does not write, before any step."""
+        tables = sorted(self.directory.analysis.glob("torque_planet*.csv"))
+        for path in tables:
+            _table_header(path)
+        for path in tables:
             truncate_table(path, self._torque_rows)
 
     # -- running ----------------------------------------------------------------------------
@@ -732,6 +749,26 @@ class Run:
                 f"({summary.simulated_years:.6g} yr simulated)"
             )
         return summary
+
+
+def _table_header(path: Path) -> tuple[str, ...] | None:
+    """The columns a torque table's header names (None: no file, or empty yet);
+    a column this version does not write is refused with a RunDirectoryError."""
+    try:
+        with path.open() as f:
+            header = f.readline().strip()
+    except FileNotFoundError:
+        return None
+    if not header:
+        return None
+    columns = tuple(header.split(","))
+    unknown = [c for c in columns if c not in TORQUE_COLUMNS]
+    if unknown:
+        raise RunDirectoryError(
+            f"{path}: columns {unknown} are not ones this version writes "
+            f"(expected some of {list(TORQUE_COLUMNS)}): made by a newer version?"
+        )
+    return columns
 
 
 def _already_holds_a_run(path: Path) -> str:
