@@ -154,3 +154,21 @@ def test_a_stopped_sweep_leaves_runs_not_begun_and_goes_on_to_the_same_bits(tmp_
         for family in ("gas", "bodies"):
             for field in a[family]:
                 assert np.array_equal(a[family][field][()], b[family][field][()]), field
+
+
+def test_runs_stopped_by_their_wall_time_budget_exit_75_with_their_checkpoints(tmp_path):
+    suite = write_suite(tmp_path, seeds=[1])
+    base = (tmp_path / "base.toml").read_text()
+    base = base.replace("t_end_years = 10.0", "t_end_years = 2000.0")
+    (tmp_path / "base.toml").write_text(base + 'walltime = "00:00:12"\n')
+    suite = load_suite(tmp_path / "suite.toml")
+    command = [sys.executable, "-m", "protodisk.cli", "sweep", "suite.toml", "--workers", "1"]
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 75, done.stderr
+    assert "stopped at their wall-time budget" in done.stderr and "Traceback" not in done.stderr
+    record = status(suite, suite.runs[0])
+    assert record["status"] == "stopped" and "the wall-time budget" in record["error"]
+    stopped_at = checkpoint_time(suite.runs[0].run_dir)
+    assert 0 < stopped_at < 2000.0
+    assert stopped_at == pytest.approx(last_base_step_time(suite.runs[0].run_dir), abs=1e-9)
+    assert record["time_reached_years"] == pytest.approx(stopped_at, abs=1e-9)

@@ -422,7 +422,7 @@ def _analyze(args: argparse.Namespace) -> None:
     print(f"{report.sentence()} Wrote {report.directory}.")
 
 
-def _sweep(args: argparse.Namespace) -> None:
+def _sweep(args: argparse.Namespace) -> int | None:
     from protodisk import sweep
     from protodisk.errors import RunFailedError, UsageError
 
@@ -465,6 +465,16 @@ def _sweep(args: argparse.Namespace) -> None:
             f"{args.suite}: {len(failed)} of {len(table)} runs failed: {listed}. The table lists "
             f"every run; rerun the failed ones with: protodisk sweep --retry-failed {args.suite}"
         )
+    stopped = table[table["status"] == sweep.STOPPED]
+    if len(stopped) and not args.report:
+        print(
+            f"protodisk sweep: {len(stopped)} of {len(table)} runs stopped at their wall-time "
+            f"budget (output.walltime), checkpoints written; go on with: "
+            f"protodisk sweep {args.suite}",
+            file=sys.stderr,
+        )
+        return WALLTIME_REACHED
+    return None
 
 
 def _view(args: argparse.Namespace) -> None:

@@ -296,6 +296,13 @@ def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> di
                     status = SKIPPED if how == "finished" else how
                     if how != "finished":
                         summary = job.run(run.t_end_years, progress=False, stop=stop)
+                        if summary.walltime_reached and summary.simulated_years == 0:
+                            # "stopped" would have the suite rerun forever without progress.
+                            raise RuntimeError(
+                                f"output.walltime = {run.output.walltime} is shorter than one "
+                                "base step and a checkpoint: give a longer budget (nothing "
+                                "was lost)"
+                            )
                         if summary.interrupted:
                             status, stopped_at = STOPPED, summary.time_years
         if status == STOPPED:
