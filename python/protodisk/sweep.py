@@ -222,7 +222,7 @@ STARTED = "started"  # computed from t = 0 to its end time (then analysed) in th
 RESUMED = "resumed"  # continued from its newest readable checkpoint to its end time
 SKIPPED = "skipped"  # already finished and analysed: nothing computed in this pass
 FAILED = "failed"  # raised: see error_type, error and time_reached_years
-STOPPED = "stopped"  # stopped by a signal with its checkpoint written: run the sweep again
+STOPPED = "stopped"  # by a signal or its wall-time budget, checkpoint written: run again
 NOT_RUN = "not run"  # no record yet (only in tables read back before a run was tried)
 STATUSES = (STARTED, RESUMED, SKIPPED, FAILED, STOPPED, NOT_RUN)
 #: Statuses of a run that reached its end time and was analysed.
@@ -264,8 +264,9 @@ def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> di
     never raises for a failure of the run: the row says ``status = "failed"``
     with the error's type and text and the last simulated time reached. A
     run stopped by a signal (to its worker process, or to the sweep, which
-    sets the Dask Variable ``stop_name``) writes its checkpoint and says
-    ``status = "stopped"``; one stopped before it began computes nothing.
+    sets the Dask Event ``stop_name``) or by its wall-time budget writes its
+    checkpoint and says ``status = "stopped"``; one stopped before it began
+    computes nothing.
 
     Called on a Dask worker; everything it needs is in its arguments and its
     run directory (started or resumed through ``run.start_or_resume``,
@@ -283,7 +284,7 @@ def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> di
     started = time.monotonic()
     job = None
     stop = Stop(None)
-    stopped_at = None  # the simulated time [yr] at which a stopped run's checkpoint is
+    stopped_at = None  # where a stopped run's checkpoint is, simulated years
     try:
         with stop_signals(stop), heed_suite_stop(stop_name, stop):
             if _already_done(run, run_dir):
