@@ -95,6 +95,8 @@ def test_a_study_whose_suite_has_not_run_fails(tmp_path):
     assert not report.passed
     assert report.failures == ["seeds: runs complete, of 5"]
     assert "the suite has not been run" in report.path.read_text()
+    # A report of chosen studies names them: the combined one is left as it was.
+    assert report.path.name == "studies_full_seeds.md"
 
 
 def test_the_fragmentation_threshold_is_bracketed_or_nan():

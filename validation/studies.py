@@ -1108,8 +1108,11 @@ def main(argv: list[str] | None = None) -> Report:
     known, rest = pre.parse_known_args(argv)
     args = arguments(__doc__.splitlines()[0], rest)
     # The full studies' report has its own name, so that the quick one committed
-    # beside it is not overwritten by a report of whichever studies have finished.
+    # beside it is not overwritten by a report of whichever studies have finished;
+    # a report of chosen studies names them, so that it overwrites neither.
     name = "studies_full" if args.size == "full" else "studies"
+    if known.study:
+        name += "_" + "_".join(known.study)
     report = Report(name, "Why the planet migrates: the studies of issue 29", args.size, args.out)
     if args.size == "full":
         for study in known.study or STUDIES:
