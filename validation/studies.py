@@ -167,6 +167,12 @@ def budget_residual(history: pd.DataFrame, star_mass_msun: float) -> float:
     return float(np.max(np.where(implied[rows] == recorded[rows], 0.0, relative)))
 
 
+def planet_period_years(run: RunFile) -> float:
+    """The orbital period (yr) of a run's first planet at its initial orbit."""
+    a0 = run.planets[0].semi_major_axis_au
+    return a0**1.5 / math.sqrt(run.star.mass_msun)
+
+
 def budget_pull(data: RunData) -> tuple[float, float, float]:
     """(pull, rate from the budget, its standard error): the fitted da/dt less
     the mean of dadt_budget over the fit window, over their combined standard
@@ -181,9 +187,7 @@ def budget_pull(data: RunData) -> tuple[float, float, float]:
     chosen = rate[inside]
     if len(chosen) < 2:
         return math.nan, math.nan, math.nan
-    a0 = data.run.planets[0].semi_major_axis_au
-    period = a0**1.5 / math.sqrt(data.run.star.mass_msun)
-    mean, error = settled_mean(h[inside], "dadt_budget", low, period)
+    mean, error = settled_mean(h[inside], "dadt_budget", low, planet_period_years(data.run))
     if not math.isfinite(error):
         error = float(chosen.std(ddof=1) / math.sqrt(len(chosen)))
     combined = math.hypot(s["migration_rate_error_au_per_yr"], error)
@@ -768,7 +772,7 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
     unit = "Msun AU² yr⁻²"
     first = runs[0].run
     a0 = first.planets[0].semi_major_axis_au
-    period = a0**1.5 / math.sqrt(first.star.mass_msun)  # yr
+    period = planet_period_years(first)
     start = SETTLING_ORBITS * period if full else first.t_end_years / 2
     every = first.output.torque_every_years
     source = (
@@ -881,8 +885,7 @@ def budget_by_spacing(data: RunData) -> list[tuple[float, float, float]]:
     """(spacing [yr], budget da/dt, its standard error [AU/yr]) over the fit window,
     from every k-th snapshot for each k of BUDGET_STRIDES (errors as budget_pull's)."""
     low, high = data.summary["fit_window_years"]
-    a0 = data.run.planets[0].semi_major_axis_au
-    period = a0**1.5 / math.sqrt(data.run.star.mass_msun)
+    period = planet_period_years(data.run)
     rows = []
     for every in BUDGET_STRIDES:
         h = data.history if every == 1 else analysis.planet_history(data.directory, every=every)
