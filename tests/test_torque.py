@@ -230,6 +230,7 @@ def test_history_carries_torques_and_the_accreted_angular_momentum(tmp_path):
     assert history["torque_total_excl_hill"][1] == 0.0  # every particle is inside r_H
     assert history["torque_inner"][1] == 0.0 and history["torque_outer"][1] == 0.0
     assert history["torque_indirect"][1] == 0.0  # nor any gas outside to pull the star
+    assert history["torque_envelope"].isna().all()  # snapshots without accelerations
     assert history["dadt_torque"][1] == 0.0
     # With Γ = 0 the budget is the accretion's alone.
     a, e = history["a_au"][1], history["e"][1]
@@ -312,3 +313,130 @@ def test_a_history_from_every_other_snapshot_has_their_rows_and_is_not_cached(tm
     assert cache.stat().st_mtime_ns == stamp and len(pd.read_csv(cache)) == len(full)
     with pytest.raises(ValueError, match="every = 0"):
         analysis.planet_history(run, every=0)
+
+
+def test_the_torque_from_accelerations_leaves_out_internal_and_central_forces():
+    """A bound pair pulling on each other, both pulled by the star: no torque; a
+    tangential push on one of them: that push's torque; a star accelerated by a
+    lump: the indirect torque of the pair's mass at its centre."""
+    pair = STAR_POS + np.array([[5.2, 0.0, 0.0], [5.3, 0.1, 0.0]])
+    mass = np.array([PLANET_MASS, 1e-6])
+    mutual = 3.0 * (pair[0] - pair[1])  # equal and opposite, along the line between them
+    central = -(pair - STAR_POS) * 0.04
+    acc = central + np.array([-mutual / mass[0], mutual / mass[1]]) * 1e-6
+    assert abs(torque.torque_from_accelerations(pair, acc, mass, STAR_POS, [0, 0, 0])) < 1e-18
+    push = acc + np.array([[0.0, 0.01, 0.0], [0.0, 0.0, 0.0]])
+    assert torque.torque_from_accelerations(pair, push, mass, STAR_POS, np.zeros(3)) == (
+        pytest.approx(PLANET_MASS * 5.2 * 0.01 * torque.TORQUE_PER_CODE, rel=1e-12)
+    )
+    lump, lump_mass = np.array([[-3.0, 4.0, 0.0]]) + STAR_POS, np.array([1e-3])
+    star_acc = torque.softened_accelerations(STAR_POS, 0.4, lump, lump_mass, [0.4]).sum(axis=0)
+    centre = (mass[:, None] * pair).sum(axis=0) / mass.sum()
+    indirect = torque.indirect_torque(centre, mass.sum(), STAR_POS, 0.4, lump, lump_mass)
+    assert torque.torque_from_accelerations(pair, acc, mass, STAR_POS, star_acc) == (
+        pytest.approx(indirect, rel=1e-12)
+    )
+
+
+def test_the_leapfrog_changes_a_set_s_angular_momentum_by_its_torque_from_accelerations():
+    """On one rung the kick-drift-kick leapfrog changes the z angular momentum
+    about the star of any fixed set of particles on it (and the star) by
+    Δt/2 (τ(t) + τ(t + Δt)), τ from the accelerations (drifts keep
+    (r − r_*) × (v − v_*)): here the planet and the gas within 1 AU of it,
+    whose torque is not the planet's alone."""
+    from protodisk import Simulation
+
+    snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=3000, seed=2)
+    sim = Simulation(snap, {"numerics": {"base_step_years": 0.02}})
+    near = np.linalg.norm(sim.gas["pos"] - sim.planets["pos"][0], axis=1) < 1.0
+    ids = sim.gas["id"][near]
+    assert len(ids) >= 10
+
+    def momentum_and_torques():
+        gas, star, planets = sim.gas, sim.star, sim.planets
+        chosen = np.isin(gas["id"], ids)
+        pos, vel, acc = (np.vstack([gas[k][chosen], planets[k]]) for k in ("pos", "vel", "acc"))
+        mass = np.concatenate([gas["mass"][chosen], planets["mass"]])
+        momentum = torque.angular_momentum_z(pos, vel, mass, star["pos"][0], star["vel"][0])
+        on_set = torque.torque_from_accelerations(pos, acc, mass, star["pos"][0], star["acc"][0])
+        on_planet = torque.torque_from_accelerations(
+            planets["pos"], planets["acc"], planets["mass"], star["pos"][0], star["acc"][0]
+        )
+        return momentum.sum(), on_set, on_planet
+
+    before = momentum_and_torques()
+    for _ in range(3):
+        start = sim.time_years
+        sim.step()
+        rungs = np.concatenate(
+            [sim.gas["rung"][np.isin(sim.gas["id"], ids)], sim.planets["rung"], sim.star["rung"]]
+        )
+        assert rungs.max() == 0  # the set and the star kick and drift together
+        after = momentum_and_torques()
+        step = sim.time_years - start
+        change = after[0] - before[0]
+        assert change == pytest.approx(0.5 * step * (before[1] + after[1]), rel=1e-8)
+        assert abs(change - 0.5 * step * (before[2] + after[2])) > 0.1 * abs(change)
+        before = after
+
+
+def test_the_envelope_torque_completes_the_torque_on_the_planet_and_its_members(tmp_path):
+    """Snapshots of a real run carry the integrator's accelerations: Γ + Γ_ind +
+    Γ_env is the torque from them on the planet and the members of each row
+    (a disk whose planet starts with 60 cold gas particles about it)."""
+    from protodisk import Simulation
+    from protodisk.analysis.planet import captured_envelope
+
+    snap = ic.disk(ic.Star(), ic.Disk(), [ic.Planet()], n_particles=1500, seed=2)
+    gas, planet = snap.gas, snap.planets
+    clump = np.random.default_rng(1).normal(0.0, 0.03, (60, 3))
+    envelope = {
+        "id": 10**6 + np.arange(60),
+        "mass": np.full(60, gas["mass"][0]),
+        "pos": planet["pos"][0] + clump,
+        "vel": np.tile(planet["vel"][0], (60, 1)),
+        "softening": np.full(60, gas["softening"][0]),
+        "temperature": np.full(60, gas["temperature"].min()),
+    }
+    snap.gas = {k: np.concatenate([gas[k], envelope[k]]) for k in envelope}
+    sim = Simulation(snap, {"numerics": {"base_step_years": 0.25}})
+    snapshots = []
+    for k in range(3):
+        sim.step()
+        snapshots.append(sim.snapshot())
+        snapshots[-1].save(tmp_path / "snapshots" / f"snapshot_{k:04d}.h5")
+    history = analysis.planet_history(tmp_path)
+    for row, snap in zip(history.itertuples(), snapshots, strict=True):
+        members = np.isin(snap.gas["id"], captured_envelope(snap).member_ids)
+        assert members.sum() == row.n_members > 0
+        pos, acc = (np.vstack([snap.gas[k][members], snap.planets[k]]) for k in ("pos", "acc"))
+        mass = np.concatenate([snap.gas["mass"][members], snap.planets["mass"]])
+        on_both = torque.torque_from_accelerations(
+            pos, acc, mass, snap.star["pos"][0], snap.star["acc"][0]
+        )
+        parts = row.torque_total_excl_hill + row.torque_indirect + row.torque_envelope
+        assert parts == pytest.approx(on_both, rel=1e-9, abs=1e-12 * abs(row.torque_total))
+    # The budget's torque is the whole of it: dadt_budget with Γ_env left out differs.
+    last = history.iloc[-1]
+    mass = units.mjup_to_msun(history["mass_mjup"].to_numpy())
+    mass_rate = (mass[-1] - mass[-2]) / 0.25
+    without = torque.dadt_budget(
+        last["a_au"],
+        last["e"],
+        mass[-1],
+        1.0,
+        last["torque_total_excl_hill"] + last["torque_indirect"],
+        last["jdot_accreted"],
+        mass_rate,
+    )
+    with_it = torque.dadt_budget(
+        last["a_au"],
+        last["e"],
+        mass[-1],
+        1.0,
+        last["torque_total_excl_hill"] + last["torque_indirect"] + last["torque_envelope"],
+        last["jdot_accreted"],
+        mass_rate,
+    )
+    assert last["dadt_budget"] == pytest.approx(float(with_it), rel=1e-9)
+    assert float(with_it) != pytest.approx(float(without), rel=1e-3)

@@ -6,9 +6,9 @@ fewer particles and a short end time, made from their suite files.
 
 Every run is held to what holds at any resolution: finite rates and the
 angular-momentum budget identity of SPEC §8.10 (dadt_budget is the rate that
-torque_total_excl_hill + torque_indirect + jdot_accreted imply, on the run's
-own numbers). At the full size each study adds its own checks: Γ + Γ_ind +
-J̇_acc against the measured
+torque_total_excl_hill + torque_indirect + torque_envelope + jdot_accreted
+imply, on the run's own numbers). At the full size each study adds its own
+checks: Γ + Γ_ind + Γ_env + J̇_acc against the measured
 da/dt, convergence with N, accretion against planet mass, migration linear in
 disk mass, the seed scatter, 2D/3D and self-gravity, the fragmentation
 threshold in Toomre Q. At the quick size the standard case's mean rate over
@@ -36,7 +36,7 @@ from migration import MINIMUM_ORBITS, accretion_floor, migration_band, orbits_at
 from protodisk import Run, analysis, ic, units
 from protodisk.analysis.rates import fit_line
 from protodisk.analysis.report import analyze_run
-from protodisk.analysis.torque import planet_torques
+from protodisk.analysis.torque import dadt_torque, planet_torques
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
 from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
@@ -81,8 +81,9 @@ FINITE_ACCRETION_WHY = (
     "to the whole disk accreted in the run"
 )
 BUDGET_WHY = (
-    "dadt_budget is the SPEC §8.10 balance d/dt[M_p √(G(M_*+M_p)a(1−e²))] = Γ + Γ_ind + J̇_acc "
-    "solved for ȧ; recomputed here from the run's own Γ (outside r_H), Γ_ind, J̇_acc, a, e, M_p: "
+    "dadt_budget is the SPEC §8.10 balance d/dt[M_p √(G(M_*+M_p)a(1−e²))] = "
+    "Γ + Γ_ind + Γ_env + J̇_acc solved for ȧ; recomputed here from the run's own Γ "
+    "(outside r_H), Γ_ind, Γ_env, J̇_acc, a, e, M_p: "
     f"equal to round-off ({ROUND_OFF:g} of the largest term)"
 )
 #: The signs of the disk's torques on the standard planet (SPEC §8.10): summary key,
@@ -105,7 +106,7 @@ TORQUE_SIGN_TINY = (
 )
 PULL_WHY = (
     "if the budget of SPEC §8.10 closes, the fitted da/dt and the mean rate from "
-    "Γ + Γ_ind + J̇_acc "
+    "Γ + Γ_ind + Γ_env + J̇_acc "
     f"over the same window differ by noise: within {PULL:g} combined standard errors (99.7%)"
 )
 
@@ -138,14 +139,16 @@ def load_run(name: str, run: RunFile, directory: Path) -> RunData:
 def budget_residual(history: pd.DataFrame, star_mass_msun: float) -> float:
     """The largest |ȧ_budget − dadt_budget| over the rows, relative to the largest
     term of the balance, where ȧ_budget is SPEC §8.10 solved for ȧ at fixed e and
-    M_*: ȧ = 2a[(Γ + Γ_ind + J̇_acc)/L − Ṁ_p/M_p − Ṁ_p/(2(M_* + M_p))], L = M_p √(G(M_*+M_p)a(1−e²)),
-    Γ the torque outside r_H and Ṁ_p over the interval since the previous row."""
+    M_*: ȧ = 2a[(Γ + Γ_ind + Γ_env + J̇_acc)/L − Ṁ_p/M_p − Ṁ_p/(2(M_* + M_p))],
+    L = M_p √(G(M_*+M_p)a(1−e²)), Γ the torque outside r_H and Ṁ_p over the
+    interval since the previous row."""
     t = history["time_years"].to_numpy()
     a, e = history["a_au"].to_numpy(), history["e"].to_numpy()
     mass = units.mjup_to_msun(history["mass_mjup"].to_numpy())
     gain = (
         history["torque_total_excl_hill"].to_numpy()
         + history["torque_indirect"].to_numpy()
+        + np.nan_to_num(history["torque_envelope"].to_numpy())
         + history["jdot_accreted"].to_numpy()
     )
     momentum = mass * np.sqrt(G_YEARS * (star_mass_msun + mass) * a * (1.0 - e**2))
@@ -196,7 +199,7 @@ def budget_pull(data: RunData) -> tuple[float, float, float]:
 
 def hold_run(report: Report, data: RunData, check_pull: bool) -> None:
     """The figures every run is held to: finite rates, the budget identity;
-    Γ + Γ_ind + J̇_acc against the fitted da/dt (a check when ``check_pull``)."""
+    Γ + Γ_ind + Γ_env + J̇_acc against the fitted da/dt (a check when ``check_pull``)."""
     s, r = data.summary, data.run
     a0 = r.planets[0].semi_major_axis_au if r.planets else 5.2
     speed = a0 / (a0**1.5 / math.sqrt(r.star.mass_msun))
@@ -229,7 +232,7 @@ def hold_run(report: Report, data: RunData, check_pull: bool) -> None:
     )
     pull, rate, error = budget_pull(data)
     report.number(
-        f"{label}: da/dt from Γ + Γ_ind + J̇_acc over the fit window",
+        f"{label}: da/dt from Γ + Γ_ind + Γ_env + J̇_acc over the fit window",
         rate,
         "AU/yr",
         f"± {error:.2g} (standard error); fitted da/dt {s['migration_rate_au_per_yr']:.3g} ± "
@@ -266,7 +269,7 @@ def hold_theory(report: Report, label: str, rate: float, theory: float | None, c
 
 
 def history_figure(report: Report, runs: list[RunData], stem: str, caption: str) -> None:
-    """a(t), M_p(t) and the rate from Γ + Γ_ind + J̇_acc against time, one line per run."""
+    """a(t), M_p(t) and the rate from Γ + Γ_ind + Γ_env + J̇_acc against time, one line per run."""
     figure, (top, middle, bottom) = plt.subplots(3, 1, sharex=True, figsize=(6.4, 7.6))
     for data in runs:
         h = data.history
@@ -278,7 +281,7 @@ def history_figure(report: Report, runs: list[RunData], stem: str, caption: str)
         bottom.axhline(data.summary["migration_rate_au_per_yr"], lw=0.8, ls="--", color=colour)
     top.set_ylabel("a [AU]")
     middle.set_ylabel("M_p [M_Jup]")
-    bottom.set_ylabel("da/dt from Γ + Γ_ind + dJ_acc/dt [AU/yr]\n(dashed: fitted da/dt)")
+    bottom.set_ylabel("da/dt from Γ + Γ_ind + Γ_env + dJ_acc/dt [AU/yr]\n(dashed: fitted da/dt)")
     bottom.set_xlabel("t [yr]")
     if len(runs) <= 8:
         top.legend(fontsize=7)
@@ -381,6 +384,10 @@ def study_standard(report: Report, runs: list[RunData]) -> None:
             ("torque_inner_msun_au2_per_yr2", "Γ of the inner disk"),
             ("torque_outer_msun_au2_per_yr2", "Γ of the outer disk"),
             ("torque_indirect_msun_au2_per_yr2", "Γ_ind (the gas's pull on the star)"),
+            (
+                "torque_envelope_msun_au2_per_yr2",
+                "Γ_env (on the envelope, and of the unbound gas within r_H)",
+            ),
             ("jdot_accreted_msun_au2_per_yr2", "J̇_acc"),
         ):
             value = math.nan if s[key] is None else s[key]
@@ -726,12 +733,31 @@ def settled_mean(
     from the scatter of its means over whole orbits (successive rows are
     correlated over about an orbit, so the rows' own scatter would understate it)."""
     after = series[series["time_years"] >= start_years]
+    if after.empty:
+        return math.nan, math.nan
     orbit = np.floor((after["time_years"] - start_years) / period_years).astype(int)
     whole = orbit < math.floor((after["time_years"].max() - start_years) / period_years)
     means = after[whole].groupby(orbit[whole])[column].mean()
     if len(means) < 2:
         return float(after[column].mean()), math.nan
     return float(after[column].mean()), float(means.std(ddof=1) / math.sqrt(len(means)))
+
+
+def implied_rate(
+    history: pd.DataFrame, start_years: float, torque: float, star_mass_msun: float
+) -> float:
+    """da/dt (AU/yr) that a torque (Msun AU² yr⁻²) gives the planet of the
+    history's rows after ``start_years`` at their mean a, e and mass."""
+    after = history[history["time_years"] >= start_years]
+    return float(
+        dadt_torque(
+            after["a_au"].mean(),
+            after["e"].mean(),
+            units.mjup_to_msun(after["mass_mjup"].mean()),
+            star_mass_msun,
+            torque,
+        )
+    )
 
 
 #: Exclusion radii, in r_H, of the fixed planet's torque by distance from it.
@@ -831,10 +857,24 @@ def study_fixed_orbit(report: Report, runs: list[RunData], full: bool = True) ->
         else:
             report.number(label, float(rate.mean()), "AU/yr", f"linear theory {theory:.3g}")
         report.number(
-            "fixed planet: da/dt that Γ + Γ_ind + J̇_acc would give, settled mean",
+            "fixed planet: da/dt that Γ + Γ_ind + Γ_env + J̇_acc would give, settled mean",
             float(h.loc[h["time_years"] >= start, "dadt_budget"].mean()),
             "AU/yr",
             "the gas the held planet captures brings its angular momentum too (SPEC §8.10)",
+        )
+        whole = h.assign(
+            torque_on_envelope=h["torque_total_excl_hill"]
+            + h["torque_indirect"]
+            + h["torque_envelope"]
+        )
+        mean, error = settled_mean(whole, "torque_on_envelope", start, period)
+        report.number(
+            "fixed planet: Γ + Γ_ind + Γ_env, the torque on the planet with its envelope, "
+            "settled mean",
+            mean,
+            unit,
+            f"{plus_minus(error)}; the da/dt it implies at fixed mass: "
+            f"{implied_rate(whole, start, mean, data.star_mass_msun):.3g} AU/yr",
         )
     for data in free:
         s = data.summary
@@ -928,7 +968,7 @@ def study_budget_cadence(report: Report, runs: list[RunData]) -> None:
         drawn = axis.errorbar(spacing, mean, error, fmt="o-", capsize=3, label=data.name)
         axis.axhline(fitted, ls="--", lw=0.8, color=drawn.lines[0].get_color())
     axis.set_xlabel("spacing of the snapshots the budget is taken from [yr]")
-    axis.set_ylabel("da/dt from Γ + Γ_ind + J̇_acc [AU/yr]\n(dashed: fitted da/dt)")
+    axis.set_ylabel("da/dt from Γ + Γ_ind + Γ_env + J̇_acc [AU/yr]\n(dashed: fitted da/dt)")
     axis.legend(fontsize=7)
     report.figure(figure, "budget_cadence", "The budget's da/dt against the snapshot spacing")
 

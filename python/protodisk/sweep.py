@@ -364,6 +364,7 @@ SUMMARY_COLUMNS = (
     "torque_inner_msun_au2_per_yr2",
     "torque_outer_msun_au2_per_yr2",
     "torque_indirect_msun_au2_per_yr2",
+    "torque_envelope_msun_au2_per_yr2",
     "jdot_accreted_msun_au2_per_yr2",
     "migration_rate_from_torque_au_per_yr",
     "migration_rate_from_budget_au_per_yr",

@@ -30,6 +30,7 @@ COLUMNS = (
     "torque_inner",
     "torque_outer",
     "torque_indirect",
+    "torque_envelope",
     "jdot_accreted",
     "dadt_torque",
     "dadt_budget",
@@ -56,7 +57,8 @@ class SnapshotState:
 def snapshot_state(path: Path, planet: int) -> SnapshotState:
     """The history row of a snapshot file up to the torques (SPEC §8.1, §8.2,
     §8.10: Γ on the planet particle, Hill exclusion f = 1 with the envelope's
-    r_H, split at the envelope's a), and what J̇_acc needs from it. The orbit
+    r_H, split at the envelope's a; the indirect and envelope torques), and
+    what J̇_acc needs from it. The orbit
     is the envelope's centre of mass's, or for a fixed-orbit planet (SPEC
     §8.11) the planet particle's own, so that it stays fixed to round-off."""
     snap = Snapshot.load(path)
@@ -88,6 +90,14 @@ def snapshot_state(path: Path, planet: int) -> SnapshotState:
         gas["mass"][outside],
     )
     by_id = np.argsort(gas["id"], kind="stable")
+    # What the integrator's accelerations give beyond Γ and Γ_ind: the pull of the
+    # unbound gas within r_H on the planet, and pressure, viscosity and gravity of
+    # the gas outside the envelope on its members (NaN without accelerations).
+    envelope_torque = (
+        _torque_on_planet_and_members(snap, planet, by_id, envelope.member_ids)
+        - torques.total_excl_hill
+        - indirect
+    )
     momentum = torque.angular_momentum_z(
         gas["pos"][by_id], gas["vel"][by_id], gas["mass"][by_id], star["pos"][0], star["vel"][0]
     )
@@ -104,9 +114,30 @@ def snapshot_state(path: Path, planet: int) -> SnapshotState:
         torques.inner,
         torques.outer,
         indirect,
+        envelope_torque,
     )
     return SnapshotState(
         row, float(star["mass"][0]), envelope.member_ids, gas["id"][by_id], momentum
+    )
+
+
+def _torque_on_planet_and_members(
+    snap: Snapshot, planet: int, by_id: np.ndarray, member_ids: np.ndarray
+) -> float:
+    """z torque about the star (Msun AU² yr⁻²) on the planet particle and its
+    members from the accelerations the integrator gave them (gravity,
+    pressure, viscosity and the star's acceleration: ``torque_from_accelerations``);
+    NaN when the snapshot holds no accelerations (files from other codes)."""
+    gas, star, planets = snap.gas, snap.star, snap.planets
+    if not all("acc" in family for family in (gas, star, planets)):
+        return math.nan
+    members = by_id[np.searchsorted(gas["id"][by_id], member_ids)]
+    return torque.torque_from_accelerations(
+        np.vstack([gas["pos"][members], planets["pos"][planet : planet + 1]]),
+        np.vstack([gas["acc"][members], planets["acc"][planet : planet + 1]]),
+        np.concatenate([gas["mass"][members], planets["mass"][planet : planet + 1]]),
+        star["pos"][0],
+        star["acc"][0],
     )
 
 
@@ -118,7 +149,8 @@ def budget_columns(earlier: SnapshotState | None, later: SnapshotState) -> tuple
     now = dict(zip(COLUMNS, later.row, strict=False))
     a, e, mass = now["a_au"], now["e"], units.mjup_to_msun(now["mass_mjup"])
     disk_torque = now["torque_total_excl_hill"]
-    heliocentric_torque = disk_torque + now["torque_indirect"]
+    envelope_torque = now["torque_envelope"] if math.isfinite(now["torque_envelope"]) else 0.0
+    heliocentric_torque = disk_torque + now["torque_indirect"] + envelope_torque
     from_torque = float(torque.dadt_torque(a, e, mass, later.star_mass_msun, disk_torque))
     if earlier is None:
         return math.nan, from_torque, math.nan

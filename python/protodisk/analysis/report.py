@@ -43,6 +43,7 @@ TORQUE_SUMMARY = {
     "torque_inner_msun_au2_per_yr2": "torque_inner",
     "torque_outer_msun_au2_per_yr2": "torque_outer",
     "torque_indirect_msun_au2_per_yr2": "torque_indirect",
+    "torque_envelope_msun_au2_per_yr2": "torque_envelope",
     "jdot_accreted_msun_au2_per_yr2": "jdot_accreted",
     "migration_rate_from_torque_au_per_yr": "dadt_torque",
     "migration_rate_from_budget_au_per_yr": "dadt_budget",

@@ -205,6 +205,27 @@ def indirect_torque(
     return float(-body_mass * (lever[0] * star_pull[1] - lever[1] * star_pull[0]) * TORQUE_PER_CODE)
 
 
+def torque_from_accelerations(
+    pos: ArrayLike,
+    acc: ArrayLike,
+    mass: ArrayLike,
+    star_pos: ArrayLike,
+    star_acc: ArrayLike,
+) -> float:
+    """z torque about the star (Msun AU² yr⁻²) on a set of particles, from
+    their accelerations as the integrator applied them (positions AU,
+    accelerations AU per code time², masses Msun): Σ m ((r − r_*) × (a − a_*))_z.
+
+    Forces between members of the set are central and cancel pairwise, and the
+    star's own pull is central about it, so what is left is the torque of
+    everything else on the set — gravity, pressure and viscosity alike — with
+    the indirect term of the star's acceleration (``indirect_torque``) inside."""
+    lever = np.asarray(pos, dtype=float) - np.asarray(star_pos, dtype=float)
+    relative = np.asarray(acc, dtype=float) - np.asarray(star_acc, dtype=float)
+    arm = lever[..., 0] * relative[..., 1] - lever[..., 1] * relative[..., 0]
+    return float(np.sum(np.asarray(mass, dtype=float) * arm) * TORQUE_PER_CODE)
+
+
 def angular_momentum_z(
     pos: ArrayLike, vel: ArrayLike, mass: ArrayLike, star_pos: ArrayLike, star_vel: ArrayLike
 ) -> np.ndarray:
