@@ -103,6 +103,9 @@ def test_a_stopped_sweep_checkpoints_each_run_under_way_and_exits_128_plus_n(
     assert child.returncode == 128 + signum, err
     name = signal.Signals(signum).name
     assert f"stopped by {name}" in err and "go on with: protodisk sweep" in err, err
+    # Each run's own line names the sweep too, not `protodisk resume` of its directory.
+    assert "resume with: the suite's protodisk sweep command" in err, err
+    assert "protodisk resume" not in err, err
     assert "Traceback" not in err, err
     for run in suite.runs:
         # The checkpoint is at the end of the last base step done: no work lost.

@@ -738,10 +738,10 @@ class Run:
                 f"({summary.simulated_years:.6g} yr simulated); checkpoint written"
             )
             log.warning(
-                "stopped by %s at %.3f yr; checkpoint written; resume with: protodisk resume %s",
+                "stopped by %s at %.3f yr; checkpoint written; resume with: %s",
                 why,
                 self.time_years,
-                self.run_dir,
+                stop.goes_on_with or f"protodisk resume {self.run_dir}",
             )
         else:
             self._log_event(

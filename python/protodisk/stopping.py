@@ -35,10 +35,14 @@ class Stop:
         self,
         deadline: float | None,
         announcement: str | None = "leaving the base step under way (its state is put back)",
+        goes_on_with: str | None = None,
     ) -> None:
         self.signal: int | None = None
         #: What is logged at the first signal (None: nothing).
         self.announcement = announcement
+        #: The command that goes on from a stopped run's checkpoint, when not
+        #: ``protodisk resume RUN_DIR`` (a suite's run: its sweep).
+        self.goes_on_with = goes_on_with
         #: time.monotonic() at which to stop (None: no budget).
         self.deadline = deadline
         self.flag = threading.Event()

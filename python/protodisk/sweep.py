@@ -283,7 +283,7 @@ def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> di
     run_dir = Path(run.output.run_dir)
     started = time.monotonic()
     job = None
-    stop = Stop(None)
+    stop = Stop(None, goes_on_with="the suite's protodisk sweep command, which resumes it")
     stopped_at = None  # where a stopped run's checkpoint is, simulated years
     try:
         with stop_signals(stop), heed_suite_stop(stop_name, stop):
