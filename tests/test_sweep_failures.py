@@ -212,25 +212,30 @@ def test_two_suites_with_the_same_run_names_share_a_client(tmp_path, scheduler):
 def test_the_progress_of_the_runs_under_way_comes_from_their_diagnostics(tmp_path, capsys):
     from types import SimpleNamespace
 
-    from protodisk.sweep import _last_time_years, _SuiteProgress
+    from protodisk.sweep import _diagnostics_tail, _SuiteProgress
 
     diagnostics = tmp_path / "run" / "diagnostics.csv"
     diagnostics.parent.mkdir()
-    assert _last_time_years(diagnostics) is None
-    diagnostics.write_text("time_years,kinetic\n")
-    assert _last_time_years(diagnostics) is None
-    rows = "".join(f"{2.5 * k},1.0\n" for k in range(1, 2000))  # longer than the tail read
-    diagnostics.write_text("time_years,kinetic\n" + rows + "5000.0,1")  # the last row half-written
-    assert _last_time_years(diagnostics) == 2.5 * 1999
+    assert _diagnostics_tail(diagnostics) is None
+    diagnostics.write_text("time_years,kinetic,wall_s\n")
+    assert _diagnostics_tail(diagnostics) is None
+    diagnostics.write_text("time_years,kinetic,wall_s\n2.5,1.0,60.0\n")
+    assert _diagnostics_tail(diagnostics) == (2.5, None)  # one row: no rate yet
+    # 2.5 yr a base step; the last steps took 60 s each, the first ones 600 s.
+    rows = "".join(f"{2.5 * k},1.0,{600.0 if k < 1900 else 60.0}\n" for k in range(1, 2000))
+    # Longer than the tail read, and the last row half-written.
+    diagnostics.write_text("time_years,kinetic,wall_s\n" + rows + "5000.0,1")
+    assert _diagnostics_tail(diagnostics) == (2.5 * 1999, pytest.approx(150.0, rel=1e-12))
     run = SimpleNamespace(
         name="seed-1", run_dir=diagnostics.parent, run=SimpleNamespace(t_end_years=6000.0)
     )
     tracker = _SuiteProgress(total=1, enabled=True, every_s=0.0)
     tracker.under_way([run])  # the first look: nothing to compare with yet
     assert capsys.readouterr().err == ""
-    diagnostics.write_text("time_years,kinetic\n" + rows + "5000.0,1\n")
+    diagnostics.write_text("time_years,kinetic,wall_s\n" + rows + "5000.0,1,60.0\n")
     tracker.under_way([run])
+    # The rate of the last base steps, whenever the sweep looked: 1000 yr left at 150 yr/h.
     line = capsys.readouterr().err
-    assert line.startswith("[under way] seed-1 5000.0/6000 yr (") and "yr/h, ETA" in line
+    assert line == "[under way] seed-1 5000.0/6000 yr (150 yr/h, ETA 6:40:00)\n", line
     tracker.under_way([run])  # not moved since: left out
     assert capsys.readouterr().err == ""

@@ -656,8 +656,9 @@ class _SuiteProgress:
 
     def under_way(self, runs: list[SuiteRun]) -> None:
         """A line with each computing run's simulated time, rate and ETA, from the
-        last row of its diagnostics.csv; a run whose time has not moved since
-        the last look (queued, or building its disk) is left out."""
+        last rows of its diagnostics.csv (the rate from their own wall times, so
+        it does not depend on when the sweep looks); a run whose time has not
+        moved since the last look (queued, or building its disk) is left out."""
         now = time.monotonic()
         if not self.enabled or now - self.last_report < self.every_s:
             return
@@ -666,14 +667,14 @@ class _SuiteProgress:
 
         parts = []
         for r in runs:
-            reached = _last_time_years(r.run_dir / "diagnostics.csv")
-            if reached is None:
+            tail = _diagnostics_tail(r.run_dir / "diagnostics.csv")
+            if tail is None:
                 continue
+            reached, years_per_hour = tail
             before = self.seen.get(r.name)
             self.seen[r.name] = (now, reached)
-            if before is None or reached <= before[1]:
+            if before is None or reached <= before[1] or years_per_hour is None:
                 continue
-            years_per_hour = (reached - before[1]) / ((now - before[0]) / 3600.0)
             eta = max(0.0, r.run.t_end_years - reached) / years_per_hour * 3600.0
             parts.append(
                 f"{r.name} {reached:.1f}/{r.run.t_end_years:g} yr "
@@ -698,24 +699,42 @@ class _SuiteProgress:
         )
 
 
-def _last_time_years(diagnostics: Path) -> float | None:
-    """The simulated time [yr] of the last whole row of a diagnostics.csv (None:
-    no such file or row yet); reads only the file's end."""
+#: Base steps of a diagnostics.csv's tail that a run's rate is taken over.
+RATE_ROWS = 8
+
+
+def _diagnostics_tail(diagnostics: Path) -> tuple[float, float | None] | None:
+    """(simulated time [yr] of the last whole row of a diagnostics.csv, years per
+    wall-clock hour over its last RATE_ROWS base steps from their ``wall_s``,
+    None without it); None with no such file or row yet. Reads only the end."""
     try:
         with diagnostics.open("rb") as f:
-            start = max(0, f.seek(0, 2) - 8192)
+            header = f.readline().decode("ascii", errors="replace").strip().split(",")
+            rows_start = f.tell()
+            start = max(rows_start, f.seek(0, 2) - 8192)
             f.seek(start)
             tail = f.read().decode("ascii", errors="replace")
     except OSError:
         return None
     # The first line of a tail may be cut; a row being appended has no newline yet.
-    lines = tail.split("\n")[1 if start else 0 : -1]
-    for line in reversed(lines):
-        try:
-            return float(line.split(",", 1)[0])
-        except ValueError:  # the header
-            continue
-    return None
+    rows = []
+    for line in tail.split("\n")[1 if start > rows_start else 0 : -1]:
+        values = line.split(",")
+        if len(values) == len(header):
+            try:
+                rows.append([float(v) for v in values])
+            except ValueError:
+                continue
+    if not rows:
+        return None
+    reached = rows[-1][0]
+    if "wall_s" not in header or len(rows) < 2:
+        return reached, None
+    wall = header.index("wall_s")
+    window = rows[-(RATE_ROWS + 1) :]
+    seconds = sum(row[wall] for row in window[1:])
+    years = window[-1][0] - window[0][0]
+    return reached, (years / seconds * 3600.0 if seconds > 0 and years > 0 else None)
 
 
 def read_table(suite: Suite | str | Path) -> pd.DataFrame:
