@@ -16,6 +16,7 @@ pub mod pair_sum;
 pub mod particles;
 pub mod render;
 pub mod simd;
+pub mod slots;
 pub mod sph;
 pub mod test_fixtures;
 pub mod timestep;

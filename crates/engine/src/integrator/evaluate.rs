@@ -23,6 +23,7 @@ use crate::neighbours::{
     NearbyParticles, NeighbourLists, BOX_MARGIN,
 };
 use crate::pair_sum::{PairSums, SourceSlice};
+use crate::slots::{for_each_active, for_each_active2, MIN_PARALLEL_SLOTS};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
 use crate::timestep::rung_step;
@@ -247,6 +248,15 @@ impl GasView for GasPrediction<'_> {
     }
 }
 
+/// Results of the force phase for one active particle: acceleration (hydro,
+/// tree and bodies), potential, du/dt and μ_max.
+struct ForceRow {
+    acceleration: [f64; 3],
+    potential: f64,
+    du_dt: f64,
+    mu_max: f64,
+}
+
 /// Results of the density phase for one active particle.
 struct DensityRow {
     rho: f64,
@@ -304,7 +314,7 @@ impl System {
                     }
                 }
             };
-            gas.par_iter().with_min_len(4096).for_each(|&b| predict(b as usize));
+            gas.par_iter().with_min_len(MIN_PARALLEL_SLOTS).for_each(|&b| predict(b as usize));
             neighbours.parts().par_iter().for_each(|part| {
                 for &b in part {
                     predict(b as usize);
@@ -499,16 +509,16 @@ impl System {
             })
             .collect();
         let f = &mut self.gas_fields;
-        for (&s, row) in gas.iter().zip(rows) {
-            let s = s as usize;
-            f.rho[s] = row.rho;
-            f.div_v[s] = row.div_v;
-            f.curl_v[s] = row.curl_v;
-            f.pressure[s] = row.pressure;
-            f.sound_speed[s] = row.sound_speed;
-            f.temperature[s] = row.temperature;
-            f.balsara[s] = row.balsara;
-        }
+        for_each_active2(&mut f.rho, &mut f.div_v, gas, |k, rho, div_v| {
+            (*rho, *div_v) = (rows[k].rho, rows[k].div_v);
+        });
+        for_each_active2(&mut f.curl_v, &mut f.pressure, gas, |k, curl_v, pressure| {
+            (*curl_v, *pressure) = (rows[k].curl_v, rows[k].pressure);
+        });
+        for_each_active2(&mut f.sound_speed, &mut f.temperature, gas, |k, c, temperature| {
+            (*c, *temperature) = (rows[k].sound_speed, rows[k].temperature);
+        });
+        for_each_active(&mut f.balsara, gas, |k, balsara| *balsara = rows[k].balsara);
         self.profile.hydro_s += start.elapsed().as_secs_f64();
     }
 
@@ -581,29 +591,39 @@ impl System {
         };
         let sph = &self.physics.sph;
         let view = self.prepared();
-        let rows: Vec<([f64; 3], f64, f64)> = gas
+        let (self_gravity, two_d) = (self.physics.self_gravity, self.physics.two_d);
+        let rows: Vec<ForceRow> = gas
             .par_iter()
             .enumerate()
-            .map(|(i, &s)| force_on(&view, s as usize, neighbours.get(i), state, sph, adiabatic))
+            .map(|(k, &s)| {
+                let s = s as usize;
+                let (hydro_acc, du_dt, mu_max) =
+                    force_on(&view, s, neighbours.get(k), state, sph, adiabatic);
+                let (body_acc, body_potential) = pulls[k];
+                let (tree_acc, tree_potential) =
+                    if self_gravity { tree_field[s] } else { ([0.0; 3], 0.0) };
+                let mut acceleration = [0.0; 3];
+                for c in 0..3 {
+                    acceleration[c] = hydro_acc[c] + tree_acc[c] + body_acc[c];
+                }
+                if two_d {
+                    acceleration[2] = 0.0;
+                }
+                ForceRow { acceleration, potential: tree_potential + body_potential, du_dt, mu_max }
+            })
             .collect();
-        for (k, &s) in gas.iter().enumerate() {
-            let s = s as usize;
-            let (hydro_acc, du_dt, mu_max) = rows[k];
-            let (body_acc, body_potential) = pulls[k];
-            let (tree_acc, tree_potential) =
-                if self.physics.self_gravity { tree_field[s] } else { ([0.0; 3], 0.0) };
-            let mut acc = [0.0; 3];
-            for c in 0..3 {
-                acc[c] = hydro_acc[c] + tree_acc[c] + body_acc[c];
-            }
-            if self.physics.two_d {
-                acc[2] = 0.0;
-            }
-            self.gas.acceleration[s] = acc;
-            self.gas.potential[s] = tree_potential + body_potential;
-            self.gas_fields.du_dt[s] = du_dt;
-            self.gas_fields.mu_max[s] = mu_max;
-        }
+        let (g, f) = (&mut self.gas, &mut self.gas_fields);
+        for_each_active2(
+            &mut g.acceleration,
+            &mut g.potential,
+            gas,
+            |k, acceleration, potential| {
+                (*acceleration, *potential) = (rows[k].acceleration, rows[k].potential);
+            },
+        );
+        for_each_active2(&mut f.du_dt, &mut f.mu_max, gas, |k, du_dt, mu_max| {
+            (*du_dt, *mu_max) = (rows[k].du_dt, rows[k].mu_max);
+        });
         self.gravity_out = tree_field;
         self.profile.hydro_s += start.elapsed().as_secs_f64();
     }
@@ -612,9 +632,8 @@ impl System {
     /// and the other bodies, by direct summation.
     fn body_forces(&mut self, t: f64, bodies: &[usize], fitted: bool, body_positions: &[[f64; 3]]) {
         let n = self.gas.len();
-        let positions: Vec<[f64; 3]> =
-            with_frame!(self, t, fitted, frame => (0..n).map(|s| frame.position(s)).collect());
-        let column = |c: usize| positions.iter().map(|x| x[c]).collect::<Vec<f64>>();
+        let positions: Vec<[f64; 3]> = with_frame!(self, t, fitted, frame => (0..n).into_par_iter().map(|s| frame.position(s)).collect());
+        let column = |c: usize| positions.par_iter().map(|x| x[c]).collect::<Vec<f64>>();
         let (x, y, z) = (column(0), column(1), column(2));
         // The star's pairs all take its own softening: a column of it, when the star is active.
         let star_active = self.has_star && bodies.contains(&0);

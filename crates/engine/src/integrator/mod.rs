@@ -48,6 +48,7 @@ use crate::error::{EngineError, Result};
 use crate::gravity::check_theta;
 use crate::neighbours::NeighbourLists;
 use crate::particles::PointMasses;
+use crate::slots::{for_each_active, for_each_active2, MIN_PARALLEL_SLOTS};
 use crate::sph::SphParams;
 use crate::timestep::Criterion::{
     self, Acceleration, BaseStep, Courant, Energy, NeighbourLimiter, Planets, Synchronisation,
@@ -602,8 +603,8 @@ impl System {
     fn active_gas(&self, shallowest: u8) -> Vec<u32> {
         let mut active = self.by_rung[shallowest as usize..].concat();
         // The lists are each in slot order: a merge of sorted runs, which
-        // the stable sort finds and merges.
-        active.sort();
+        // the stable sort (of each thread's part, then of the parts) finds and merges.
+        active.par_sort();
         active
     }
 
@@ -642,33 +643,42 @@ impl System {
             Eos::Adiabatic { gamma } | Eos::AdiabaticCapped { gamma, .. } => gamma,
             _ => 5.0 / 3.0,
         };
-        let mut kicks = Vec::with_capacity(gas.len());
-        for &s in gas {
-            let s = s as usize;
-            let half = 0.5 * rung_step(base, self.gas.rung[s]);
-            let a = self.gas.acceleration[s];
-            let dv = [a[0] * half, a[1] * half, if two_d { 0.0 } else { a[2] * half }];
-            let v = &mut self.gas.velocity[s];
+        let rung = &self.gas.rung;
+        let half_step = |s: usize| 0.5 * rung_step(base, rung[s]);
+        let acceleration = &self.gas.acceleration;
+        let kicks: Vec<[f64; 3]> = gas
+            .par_iter()
+            .with_min_len(MIN_PARALLEL_SLOTS)
+            .map(|&s| {
+                let (a, half) = (acceleration[s as usize], half_step(s as usize));
+                [a[0] * half, a[1] * half, if two_d { 0.0 } else { a[2] * half }]
+            })
+            .collect();
+        for_each_active(&mut self.gas.velocity, gas, |k, v| {
             for c in 0..3 {
-                v[c] += dv[c];
+                v[c] += kicks[k][c];
             }
-            kicks.push(dv);
-            if adiabatic {
-                let x = self.gas.position_at(s, t);
+        });
+        if adiabatic {
+            let (physics, motion, du_dt) = (&self.physics, &self.gas, &self.gas_fields.du_dt);
+            for_each_active(&mut self.gas_fields.thermal, gas, |k, thermal| {
+                let s = gas[k] as usize;
+                let half = half_step(s);
+                let x = motion.position_at(s, t);
                 let relative = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
-                let mut u = self.gas_fields.thermal[s] + self.gas_fields.du_dt[s] * half;
-                if self.physics.cooling != Cooling::None {
-                    let floor = self.physics.cooling_floor.as_ref().map_or(0.0, |(r, temp)| {
+                let mut u = *thermal + du_dt[s] * half;
+                if physics.cooling != Cooling::None {
+                    let floor = physics.cooling_floor.as_ref().map_or(0.0, |(r, temp)| {
                         Eos::profile_temperature(r, temp, [0.0; 3], relative)
-                            / ((gamma - 1.0) * self.physics.kelvin_per_c2)
+                            / ((gamma - 1.0) * physics.kelvin_per_c2)
                     });
-                    u = self.physics.cooling.cooled(relative, u, half, floor);
+                    u = physics.cooling.cooled(relative, u, half, floor);
                 }
                 if let Some(cap) = u_max {
                     u = u.min(cap);
                 }
-                self.gas_fields.thermal[s] = non_negative(u);
-            }
+                *thermal = non_negative(u);
+            });
         }
         for &k in bodies {
             if self.fixed_orbits[k].is_some() {
@@ -711,9 +721,7 @@ impl System {
                 .collect();
             self.drift.kick_all(&self.tree, gas, &dv, &self.gas.velocity, t);
         }
-        for &s in gas {
-            self.gas.kick_time[s as usize] = t;
-        }
+        for_each_active(&mut self.gas.kick_time, gas, |_, kick_time| *kick_time = t);
         for &k in bodies {
             self.bodies.kick_time[k] = t;
         }
@@ -726,11 +734,13 @@ impl System {
     /// tree is rebuilt instead).
     fn close_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
         let start = Instant::now();
-        for &s in gas {
-            let s = s as usize;
-            self.gas.position[s] = self.gas.position_at(s, t);
-            self.gas.reference_time[s] = t;
-        }
+        let g = &mut self.gas;
+        let velocity = &g.velocity;
+        for_each_active2(&mut g.position, &mut g.reference_time, gas, |k, x, reference| {
+            let (v, dt) = (velocity[gas[k] as usize], t - *reference);
+            *x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt];
+            *reference = t;
+        });
         // In order: the star (first) is at t before the fixed orbits are placed about it.
         for &k in bodies {
             self.bodies.position[k] = self.body_position_at(k, t);
