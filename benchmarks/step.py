@@ -26,6 +26,11 @@ with its own code; it prints both builds' figures and the ratio this/baseline
 of simulated years per wall hour. ``--threads 1 2`` also measures this build
 at each thread count (alternated the same way) and prints its speed-up from
 the fewest to the most threads; the baseline runs at the most.
+
+``--from-run RUN_DIR`` measures base steps from a copy of a run's newest
+checkpoint instead of the initial disk: late in the standard run the
+planet's envelope makes most of the updates, and the split of the time
+differs from the initial disk's (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from step_worker import PHASES, advance
+from step_worker import PHASES, advance, advance_from_run
 
 PHANTOM_UPDATES_PER_S = 5e4
 PHANTOM_YEARS_PER_HOUR = 107.0
@@ -96,29 +101,35 @@ def describe(results: list[dict], label: str | None = None) -> None:
         f"  {spread(yph, '')} simulated yr per wall hour "
         f"({statistics.median(yph) / PHANTOM_YEARS_PER_HOUR:.2f}× Phantom's quoted 107)"
     )
-    deepest = max(int(rung) for rung in first["rungs"])
-    full_evaluation = statistics.median(r["start_s"] for r in results)
-    global_step_wall = full_evaluation * 2**deepest * steps
-    print(
-        f"  global-step baseline, same run: the start (one full force evaluation and the "
-        f"initial output) {full_evaluation:.2f} s; "
-        f"a global step at rung {deepest} would take {global_step_wall:.0f} s: block steps are "
-        f"{global_step_wall / statistics.median(wall):.1f}× faster"
-    )
+    if first["start_s"] is not None:
+        deepest = max(int(rung) for rung in first["rungs"])
+        full_evaluation = statistics.median(r["start_s"] for r in results)
+        global_step_wall = full_evaluation * 2**deepest * steps
+        print(
+            f"  global-step baseline, same run: the start (one full force evaluation and the "
+            f"initial output) {full_evaluation:.2f} s; "
+            f"a global step at rung {deepest} would take {global_step_wall:.0f} s: "
+            f"block steps are {global_step_wall / statistics.median(wall):.1f}× faster"
+        )
     phases = {p: statistics.median(r["phases_s"][p] for r in results) for p in PHASES}
     total = statistics.median(wall)
     print(
         "  time: " + ", ".join(f"{p} {s:.2f} s ({100 * s / total:.0f}%)" for p, s in phases.items())
     )
+    built = "disk build" if first["start_s"] is not None else "copy and resume"
     print(
-        f"  not in the above: disk build {statistics.median(r['disk_s'] for r in results):.2f} s; "
+        f"  not in the above: {built} {statistics.median(r['disk_s'] for r in results):.2f} s; "
         f"whole run() call {spread([r['run_s'] for r in results], ' s', 2)} (output included)"
     )
 
 
-def measure(n: int, steps: int, threads: int, eta: float | None) -> None:
+def measure(n: int, args: argparse.Namespace) -> None:
     """This build alone, in this process: the figures of one run."""
-    describe([advance(n, steps, threads, eta)])
+    threads = args.threads[0]
+    if args.from_run is not None:
+        describe([advance_from_run(str(args.from_run), args.steps, threads)])
+    else:
+        describe([advance(n, args.steps, threads, args.eta)])
 
 
 def baseline_build(venv: Path) -> Build:
@@ -146,13 +157,15 @@ def this_build() -> Build:
     return Build(f"this build {head or '?'}", sys.executable, dict(os.environ))
 
 
-def run_worker(build: Build, n: int, steps: int, threads: int, eta: float | None) -> dict:
+def run_worker(build: Build, n: int, threads: int, args: argparse.Namespace) -> dict:
     """One measurement in a subprocess under the build's Python."""
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(scratch) / "result.json"
-        command = [build.python, str(WORKER), str(n), str(steps), str(threads), str(out)]
-        if eta is not None:
-            command += ["--eta", str(eta)]
+        command = [build.python, str(WORKER), str(n), str(args.steps), str(threads), str(out)]
+        if args.eta is not None:
+            command += ["--eta", str(args.eta)]
+        if args.from_run is not None:
+            command += ["--from-run", str(args.from_run)]
         subprocess.run(command, env=build.environment, check=True)
         return json.loads(out.read_text())
 
@@ -169,16 +182,17 @@ def compare(n: int, args: argparse.Namespace) -> None:
         # Each repeat reverses the order of the last, so drifts in load hit every build alike.
         plan = [(b, most) for b in builds] + [(current, t) for t in args.threads if t != most]
         for build, threads in plan if repeat % 2 == 0 else plan[::-1]:
-            result = run_worker(build, n, args.steps, threads, args.eta)
+            result = run_worker(build, n, threads, args)
             results.setdefault((build.label, threads), []).append(result)
             print(
                 f"[{repeat + 1}/{args.repeats}] {build.label}, {threads} thread(s): "
                 f"{years_per_hour(result):.1f} yr/h ({result['protodisk']})",
                 flush=True,
             )
+    workload = "seed 1" if args.from_run is None else f"resumed from {args.from_run}"
     print(
-        f"\nN = {n}, seed 1, {args.steps} base steps, {args.repeats} repeats "
-        f"(builds alternated); years per hour over the base steps alone"
+        f"\nN = {results[(current.label, most)][0]['n']}, {workload}, {args.steps} base steps, "
+        f"{args.repeats} repeats (builds alternated); years per hour over the base steps alone"
     )
     for (label, _), runs in results.items():
         describe(runs, label)
@@ -188,7 +202,8 @@ def compare(n: int, args: argparse.Namespace) -> None:
             raise SystemExit(f"both builds imported {new[0]['protodisk']}: nothing compared")
         same_start = {r["initial_hash"] for r in old} == {r["initial_hash"] for r in new}
         print(
-            f"initial disks: {'identical' if same_start else 'DIFFERENT'} "
+            f"initial {'disks' if args.from_run is None else 'states'}: "
+            f"{'identical' if same_start else 'DIFFERENT'} "
             f"(sha256 of ids, masses, positions, velocities, softenings: baseline "
             f"{old[0]['initial_hash']}, this build {new[0]['initial_hash']})"
         )
@@ -242,10 +257,19 @@ def main() -> None:
         default=2,
         help="alternations of the builds and thread counts (with a baseline or several threads)",
     )
+    parser.add_argument(
+        "--from-run",
+        type=Path,
+        default=None,
+        help="resume a copy of this run directory's newest checkpoint instead of building a "
+        "disk (a late state: a planet's envelope, a gap); --sizes and --eta do not apply",
+    )
     args = parser.parse_args()
-    for n in args.sizes:
+    if args.from_run is not None and args.eta is not None:
+        parser.error("--eta does not apply to --from-run (the run's own numerics are resumed)")
+    for n in args.sizes if args.from_run is None else [0]:
         if args.baseline_venv is None and len(args.threads) == 1:
-            measure(n, args.steps, args.threads[0], args.eta)
+            measure(n, args)
         else:
             compare(n, args)
 

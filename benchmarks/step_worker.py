@@ -9,6 +9,11 @@ works on both APIs: today's ``protodisk.Run`` with ``numerics.eta_accel`` and
 the former ``protodisk.Simulation`` (5fe4c86 and earlier) with
 ``numerics.eta``. Without ``--eta`` each build runs at its own default η.
 
+``--from-run RUN_DIR`` (N ignored) resumes a copy of that run's newest
+checkpoint instead, for the state a run reaches late (a planet's envelope,
+a gap) that no initial disk has; it needs a build with ``Run.resume`` and
+that reads the run's checkpoint. ``disk_s`` is then the copy and the resume.
+
 Wall times: ``disk_s`` builds the initial disk; ``start_s`` starts the run
 (the first full force evaluation, with the initial snapshot and checkpoint);
 ``step_wall_s`` is the sum of the diagnostics' ``wall_s`` over the base steps
@@ -23,6 +28,7 @@ import argparse
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 import time
 
@@ -91,19 +97,59 @@ def advance(n: int, steps: int, threads: int, eta: float | None) -> dict:
             run.close()
     if len(table) != steps:
         raise RuntimeError(f"{len(table)} diagnostics rows for {steps} base steps")
+    timings = {"disk_s": disk_s, "start_s": start_s, "run_s": run_s}
+    return measurement(snapshot, config, table, summary, final_hash, threads, timings)
+
+
+def advance_from_run(run_dir: str, steps: int, threads: int) -> dict:
+    """Resumes a copy of ``run_dir`` (its newest checkpoint, without its snapshots
+    and analysis) and advances ``steps`` base steps: the measurement of a run's
+    later state, such as a planet's envelope, that no initial disk has."""
+    with tempfile.TemporaryDirectory() as scratch:
+        copy = os.path.join(scratch, "run")
+        begin = time.perf_counter()
+        shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("snapshots", "analysis"))
+        run = protodisk.Run.resume(copy, threads=threads)
+        disk_s = time.perf_counter() - begin
+        initial, config, resumed_at = run.snapshot(), run.config, run.time_years
+        begin = time.perf_counter()
+        # Half a step short of the last: the run ends on the first base step past it.
+        t_end = resumed_at + (steps - 0.5) * config.numerics.base_step_years
+        summary = run.run(t_end_years=t_end, progress=False)
+        run_s = time.perf_counter() - begin
+        table = run.diagnostics()
+        table = table[table["time_years"] > resumed_at]
+        final_hash = state_hash(run.snapshot())
+        run.close()
+    if len(table) != steps:
+        raise RuntimeError(f"{len(table)} diagnostics rows for {steps} base steps")
+    timings = {"disk_s": disk_s, "start_s": None, "run_s": run_s}
+    return measurement(initial, config, table, summary, final_hash, threads, timings)
+
+
+def measurement(
+    initial: protodisk.Snapshot,
+    config: SimulationConfig,
+    table,
+    summary,
+    final_hash: str,
+    threads: int,
+    timings: dict[str, float | None],
+) -> dict:
+    """What one measurement reports, from the run's diagnostics of its base steps;
+    ``timings`` holds ``disk_s``, ``start_s`` (None for a resumed run) and ``run_s``."""
+    key = eta_key(config)
     rungs = table[[c for c in table.columns if c.startswith("n_rung_")]].iloc[-1]
     return {
         "protodisk": protodisk.__file__,
-        "n": n,
-        "steps": steps,
+        "n": len(initial.gas["id"]),
+        "steps": len(table),
         "threads": threads,
         "eta_key": key,
         "eta_accel": getattr(config.numerics, key),
-        "initial_hash": state_hash(snapshot),
+        "initial_hash": state_hash(initial),
         "final_hash": final_hash,
-        "disk_s": disk_s,
-        "start_s": start_s,
-        "run_s": run_s,
+        **timings,
         "step_wall_s": float(table["wall_s"].sum()),
         "simulated_years": float(summary.simulated_years),
         "updates": int(table["updates"].sum()),
@@ -120,8 +166,12 @@ def main() -> None:
     parser.add_argument("threads", type=int)
     parser.add_argument("out", help="JSON file written with the measurement")
     parser.add_argument("--eta", type=float, default=None, help="η_accel (default: the build's)")
+    parser.add_argument("--from-run", default=None, help="a run directory to resume instead")
     args = parser.parse_args()
-    result = advance(args.n, args.steps, args.threads, args.eta)
+    if args.from_run is not None:
+        result = advance_from_run(args.from_run, args.steps, args.threads)
+    else:
+        result = advance(args.n, args.steps, args.threads, args.eta)
     # Whole or not at all, without protodisk.atomic (older builds may lack it).
     partial = f"{args.out}.partial"
     with open(partial, "w") as f:

@@ -129,27 +129,36 @@ pub fn softened_potential_factor(u: f64) -> f64 {
 pub fn softened_pair<T: Real>(r2: T, eps: T) -> (T, T) {
     let r = r2.sqrt();
     let one = T::splat(1.0);
-    let inv_r = one / r;
-    let (k_newton, phi_newton) = (inv_r * inv_r * inv_r, -inv_r);
     let newtonian = r.ge(T::splat(2.0) * eps);
     // Pairs all beyond the softening's reach (most, far from a group) skip
-    // the polynomials; lanes on both branches compute both and pick.
+    // the polynomials; lanes on several branches compute them all and pick.
     if T::all(newtonian) {
-        return (k_newton, phi_newton);
+        let inv_r = one / r;
+        return (inv_r * inv_r * inv_r, -inv_r);
     }
     let inv_eps = one / eps;
     let u = r * inv_eps;
-    let inv_u = eps * inv_r;
     let inner = u.lt(one);
+    let softened = |f: T, g: T| (inv_eps * inv_eps * inv_eps * f, inv_eps * g);
+    // Pairs all within ε need neither 1/r nor the outer piece: most pairs
+    // of a planet's envelope late in a run, where the near field of the
+    // tree walk takes over half of a base step.
+    if T::all(inner) {
+        return softened(force_factor_inner(u), potential_factor_inner(u));
+    }
+    let inv_r = one / r;
+    let (k_newton, phi_newton) = (inv_r * inv_r * inv_r, -inv_r);
+    let inv_u = eps * inv_r;
     let f = T::select(inner, force_factor_inner(u), force_factor_outer(u, inv_u));
     let g = T::select(inner, potential_factor_inner(u), potential_factor_outer(u, inv_u));
-    let (k_soft, phi_soft) = (inv_eps * inv_eps * inv_eps * f, inv_eps * g);
+    let (k_soft, phi_soft) = softened(f, g);
     (T::select(newtonian, k_newton, k_soft), T::select(newtonian, phi_newton, phi_soft))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::Lanes;
 
     #[test]
     fn kernel_is_positive_and_decreasing() {
@@ -162,6 +171,31 @@ mod tests {
             previous = w;
         }
         assert_eq!(sph_kernel(2.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn lanes_all_within_softening_give_the_bits_of_lanes_that_pick() {
+        use crate::simd::F32x8;
+        // Eight pairs all within ε = 0.1 (r from 0 to 0.091) take the short
+        // path; beside one pair on the outer piece or beyond 2ε, the same
+        // pairs go through the path that computes every piece and picks.
+        let inner: [f32; 8] = std::array::from_fn(|i| (0.013 * i as f32).powi(2));
+        let eps = F32x8::splat(0.1);
+        let (k, phi) = softened_pair(Lanes(inner), eps);
+        for other in [0.15f32, 0.25] {
+            let mut mixed = inner;
+            mixed[7] = other * other;
+            let (k_mixed, phi_mixed) = softened_pair(Lanes(mixed), eps);
+            for i in 0..7 {
+                assert_eq!(k.0[i].to_bits(), k_mixed.0[i].to_bits(), "k of lane {i}");
+                assert_eq!(phi.0[i].to_bits(), phi_mixed.0[i].to_bits(), "φ of lane {i}");
+            }
+            let (k_one, phi_one) = softened_pair(other * other, 0.1f32);
+            assert_eq!((k_mixed.0[7], phi_mixed.0[7]), (k_one, phi_one));
+        }
+        for i in 0..8 {
+            assert_eq!((k.0[i], phi.0[i]), softened_pair(inner[i], 0.1f32), "lane {i} as a scalar");
+        }
     }
 
     #[test]
