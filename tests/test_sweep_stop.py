@@ -131,6 +131,11 @@ def test_a_stopped_sweep_leaves_runs_not_begun_and_goes_on_to_the_same_bits(tmp_
     waiting = suite.runs[2]
     assert not waiting.run_dir.exists()
     assert "before it began" in status(suite, waiting)["error"]
+    # Each run's line says where it stopped; no ETA once the sweep is stopping.
+    after_stop = err[err.index("each run under way writes its checkpoint") :]
+    assert f"{waiting.name} not begun" in after_stop, err
+    assert f"{suite.runs[0].name} stopped at " in after_stop, err
+    assert "ETA" not in after_stop, err
     stopped_at = checkpoint_time(suite.runs[0].run_dir)
     # The same command again: the stopped runs resume, the one not begun starts.
     again = subprocess.run(

@@ -477,15 +477,19 @@ def run_suite(
     return table
 
 
+def _state_of(row: dict) -> str:
+    """A run's status as a progress line says it: a stopped run's with where it
+    stopped ("stopped at 165.5 yr", or "not begun")."""
+    if row["status"] != STOPPED:
+        return row["status"]
+    reached = row.get("time_reached_years")
+    return "not begun" if reached is None or pd.isna(reached) else f"stopped at {reached:.6g} yr"
+
+
 def _stopped_error(suite: Suite, table: pd.DataFrame, signum: int) -> StoppedError:
     """The error of a pass ended by signal ``signum``: where each stopped run is, how to go on."""
     stopped = table[table["status"] == STOPPED]
-    where = "; ".join(
-        f"{row['name']} at {row['time_reached_years']:.6g} yr"
-        if pd.notna(row["time_reached_years"])
-        else f"{row['name']} not begun"
-        for _, row in stopped.iterrows()
-    )
+    where = "; ".join(f"{row['name']} {_state_of(row)}" for _, row in stopped.iterrows())
     return StoppedError(
         f"{suite.path}: stopped by {_signal_name(signum)}: {len(stopped)} of {len(table)} runs "
         f"stopped ({where}), their checkpoints written; the table lists every run; go on with: "
@@ -575,7 +579,7 @@ def _execute(
                     write_status(suite, r, {**row, "name": r.name, **r.parameters})
                     # One run per worker thread: the rest wait in the scheduler's queue.
                     running = sum(client.nthreads().values()) if progress else 0
-                    tracker.done(r.name, row["status"], running)
+                    tracker.done(r.name, _state_of(row), running, stopping=stop.is_set())
                 if pending:
                     tracker.under_way(list(pending.values()))
                     time.sleep(_POLL_S)
@@ -683,9 +687,14 @@ class _SuiteProgress:
         if parts:
             print("[under way] " + "; ".join(parts), file=sys.stderr)
 
-    def done(self, name: str, status: str, running: int) -> None:
+    def done(self, name: str, status: str, running: int, stopping: bool = False) -> None:
+        """A line for a run that has finished its pass; while the sweep stops, the
+        run's own state and no ETA (the runs left are stopping, not queued)."""
         self.finished += 1
         if not self.enabled:
+            return
+        if stopping:
+            print(f"[{self.finished}/{self.total}] {name} {status}", file=sys.stderr)
             return
         elapsed = time.monotonic() - self.start
         eta = elapsed / self.finished * (self.total - self.finished)
