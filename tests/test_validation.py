@@ -99,6 +99,33 @@ def test_a_study_whose_suite_has_not_run_fails(tmp_path):
     assert report.path.name == "studies_full_seeds.md"
 
 
+@pytest.mark.parametrize("finished", [1, 2])
+def test_a_disk_mass_study_with_too_few_runs_fits_no_line(tmp_path, monkeypatch, finished):
+    """A suite still under way (runs at one or two disk masses) gets its runs held
+    and a sentence in place of the fits, not a traceback."""
+    import studies
+
+    suite = studies.load_suite(studies.SUITES / "disk_mass.toml")
+    held = []
+    monkeypatch.setattr(studies, "hold_run", lambda report, data, check_pull: held.append(data))
+    rates = {
+        "migration_rate_au_per_yr": -8e-4,
+        "migration_rate_error_au_per_yr": 5e-5,
+        "linear_theory_migration_rate_au_per_yr": -1.9e-3,
+        "accretion_rate_msun_per_yr": 2.5e-6,
+    }
+    runs = [
+        studies.RunData(r.name, r.run, rates, pd.DataFrame(), 1.0, tmp_path)
+        for r in suite.runs[:finished]
+    ]
+    report = common.Report("disk_mass", "Disk mass", "full", tmp_path)
+    studies.study_disk_mass(report, runs)
+    text = report.write("python studies.py").read_text()
+    assert held == runs
+    assert f"needs finished runs at 3 or more disk masses, and {finished} " in text
+    assert "slope" not in text
+
+
 def test_the_fragmentation_threshold_is_bracketed_or_nan():
     import studies
 

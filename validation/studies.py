@@ -486,10 +486,30 @@ def study_resolution(report: Report, runs: list[RunData], full: bool = True) -> 
     report.figure(figure, "resolution", "Rates against N: each run, and the mean ± std over seeds")
 
 
+#: Fewest distinct abscissae a straight-line fit with bootstrap errors is made on.
+MIN_FIT_POINTS = 3
+
+
+def too_few_for_a_line(report: Report, values: np.ndarray, what: str) -> bool:
+    """True (and says so in the report) when ``values`` hold fewer than
+    MIN_FIT_POINTS distinct values of ``what`` to fit a line against: a suite
+    that has not finished yet."""
+    distinct = len(np.unique(values))
+    if distinct >= MIN_FIT_POINTS:
+        return False
+    report.text(
+        f"No straight-line fit: it needs finished runs at {MIN_FIT_POINTS} or more {what}, "
+        f"and {distinct} {'has' if distinct == 1 else 'have'} them."
+    )
+    return True
+
+
 def study_disk_mass(report: Report, runs: list[RunData]) -> None:
     for data in runs:
         hold_run(report, data, check_pull=True)
     mass = np.array([disk_mass(d.run) for d in runs])
+    if too_few_for_a_line(report, mass, "disk masses"):
+        return
     rate = np.array([d.summary["migration_rate_au_per_yr"] for d in runs])
     error = np.array([d.summary["migration_rate_error_au_per_yr"] for d in runs])
     theory = np.array(
@@ -560,6 +580,10 @@ def study_planet_mass(report: Report, runs: list[RunData]) -> None:
     for disk, group in frame.groupby("disk"):
         means = group.groupby("planet")[["migration", "accretion"]].mean()
         planet = means.index.to_numpy(dtype=float)
+        left.plot(planet, means["migration"], "o-", label=f"M_D = {disk:g}")
+        right.plot(planet, means["accretion"], "o-", label=f"M_D = {disk:g}")
+        if too_few_for_a_line(report, planet, f"planet masses at M_D = {disk:g}"):
+            continue
         with np.errstate(invalid="ignore", divide="ignore"):
             logs = np.log(means["accretion"].to_numpy())
         exponent = fit_line(np.log(planet), logs) if np.isfinite(logs).all() else None
@@ -581,8 +605,6 @@ def study_planet_mass(report: Report, runs: list[RunData]) -> None:
             f"± {migration.slope_error:.2g} (bootstrap), intercept {migration.intercept:.3g} ± "
             f"{migration.intercept_error:.2g} AU/yr: type I gives da/dt ∝ M_p, a gap slows it",
         )
-        left.plot(planet, means["migration"], "o-", label=f"M_D = {disk:g}")
-        right.plot(planet, means["accretion"], "o-", label=f"M_D = {disk:g}")
     for axis, label in ((left, "da/dt [AU/yr]"), (right, "dM_p/dt [Msun/yr]")):
         axis.set_xscale("log")
         axis.set_xlabel("M_p [M_Jup]")
