@@ -48,7 +48,7 @@ use crate::error::{EngineError, Result};
 use crate::gravity::check_theta;
 use crate::neighbours::NeighbourLists;
 use crate::particles::PointMasses;
-use crate::slots::{for_each_active, for_each_active2, MIN_PARALLEL_SLOTS};
+use crate::slots::{for_each_active, MIN_PARALLEL_SLOTS};
 use crate::sph::SphParams;
 use crate::timestep::Criterion::{
     self, Acceleration, BaseStep, Courant, Energy, NeighbourLimiter, Planets, Synchronisation,
@@ -734,13 +734,7 @@ impl System {
     /// tree is rebuilt instead).
     fn close_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
         let start = Instant::now();
-        let g = &mut self.gas;
-        let velocity = &g.velocity;
-        for_each_active2(&mut g.position, &mut g.reference_time, gas, |k, x, reference| {
-            let (v, dt) = (velocity[gas[k] as usize], t - *reference);
-            *x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt];
-            *reference = t;
-        });
+        self.gas.move_to_reference_in(gas, t);
         // In order: the star (first) is at t before the fixed orbits are placed about it.
         for &k in bodies {
             self.bodies.position[k] = self.body_position_at(k, t);

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::ensure_argument;
 use crate::error::Result;
+use crate::slots::for_each_active2;
 
 /// Entry k of the result is `values[order[k]]` (a gather, on all threads).
 fn reordered<T: Copy + Send + Sync>(values: &[T], order: &[u32]) -> Vec<T> {
@@ -115,21 +116,28 @@ impl Motion {
     /// Position at `time` (code units since the base step began).
     #[inline]
     pub fn position_at(&self, i: usize, time: f64) -> [f64; 3] {
-        let dt = time - self.reference_time[i];
-        let (x, v) = (self.position[i], self.velocity[i]);
-        [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
+        drifted(self.position[i], self.velocity[i], time - self.reference_time[i])
     }
 
     /// Moves every particle to its position at `time`, its new reference time.
     pub fn move_to_reference(&mut self, time: f64) {
         let velocity = &self.velocity;
         (&mut self.position, &mut self.reference_time).into_par_iter().zip(velocity).for_each(
-            |((x, reference), v)| {
-                let dt = time - *reference;
-                *x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt];
+            |((x, reference), &v)| {
+                *x = drifted(*x, v, time - *reference);
                 *reference = time;
             },
         );
+    }
+
+    /// Moves the particles in `slots` (strictly rising) to their positions at
+    /// `time`, their new reference time.
+    pub fn move_to_reference_in(&mut self, slots: &[u32], time: f64) {
+        let velocity = &self.velocity;
+        for_each_active2(&mut self.position, &mut self.reference_time, slots, |k, x, reference| {
+            *x = drifted(*x, velocity[slots[k] as usize], time - *reference);
+            *reference = time;
+        });
     }
 
     /// Reorders every array: entry k becomes the old entry `order[k]`.
@@ -291,4 +299,10 @@ impl CircularOrbit {
         let (a, speed) = (self.radius, self.radius * self.angular_speed);
         ([a * cos, a * sin, 0.0], [-speed * sin, speed * cos, 0.0])
     }
+}
+
+/// The position `x` drifted for `dt` at velocity `v`.
+#[inline]
+fn drifted(x: [f64; 3], v: [f64; 3], dt: f64) -> [f64; 3] {
+    [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
 }
