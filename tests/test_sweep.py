@@ -15,7 +15,7 @@ from distributed import Client, LocalCluster
 
 from protodisk import Run, ic
 from protodisk.config import ConfigError
-from protodisk.sweep import load_suite, read_table, run_suite
+from protodisk.sweep import load_suite, read_table, run_suite, twin_of
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -138,6 +138,39 @@ def test_a_killed_worker_resumes_its_run_from_the_checkpoint(tmp_path):
         ):
             for name in a[family]:
                 assert np.array_equal(a[family][name][()], b[family][name][()]), name
+
+
+def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(tmp_path, cluster):
+    seeds = '"initial_conditions.seed" = [{}, {}]'
+    first, second, alone, later = (tmp_path / n for n in ("first", "second", "alone", "later"))
+    for folder in (first, second, alone, later):
+        folder.mkdir()
+    run_suite(write_suite(first, axes=seeds.format(1, 2)), client=cluster, progress=False)
+    path = write_suite(second, axes=seeds.format(2, 3))
+    path.write_text(path.read_text().replace("combine", 'reuse = ["../first/suite.toml"]\ncombine'))
+    table = run_suite(path, client=cluster, progress=False).set_index("name")
+    assert table.loc["seed-2", "status"] == "reused" and table.loc["seed-3", "status"] == "started"
+    assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
+    assert pd.isna(table.loc["seed-3", "reused_from"])
+    # The copy holds the bits that computing the run gives.
+    run_suite(write_suite(alone, axes=seeds.format(2, 4)), client=cluster, progress=False)
+    copied, computed = (f / "tiny" / "runs" / "seed-2" for f in (second, alone))
+    computed = computed / "snapshots"
+    snapshots = sorted(p.name for p in computed.glob("*.h5"))
+    assert snapshots and snapshots == sorted(p.name for p in (copied / "snapshots").glob("*.h5"))
+    for name in snapshots:
+        with h5py.File(copied / "snapshots" / name) as a, h5py.File(computed / name) as b:
+            for family in ("PartType0", "PartType5"):
+                for field in a[family]:
+                    assert np.array_equal(a[family][field][()], b[family][field][()]), field
+    assert not (copied / ".lock").exists()  # the source's holder stays the source's
+    assert not list(second.rglob("*.copying-*"))
+    # The copy is the suite's own run from now on; a run ended elsewhere is no twin.
+    again = run_suite(path, client=cluster, progress=False).set_index("name")
+    assert set(again["status"]) == {"skipped"}
+    later = load_suite(write_suite(later, axes=seeds.format(1, 2), t_end=0.6))
+    assert twin_of(later.runs[0], [load_suite(first / "suite.toml")]) is None
+    assert twin_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")]) is not None
 
 
 @pytest.mark.parametrize(

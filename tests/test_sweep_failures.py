@@ -239,3 +239,15 @@ def test_the_progress_of_the_runs_under_way_comes_from_their_diagnostics(tmp_pat
     assert line == "[under way] seed-1 5000.0/6000 yr (150 yr/h, ETA 6:40:00)\n", line
     tracker.under_way([run])  # not moved since: left out
     assert capsys.readouterr().err == ""
+
+
+def test_the_sweep_gives_an_eta_only_from_runs_it_computed(capsys, monkeypatch):
+    from protodisk import sweep
+
+    clock = iter([0.0, 3600.0])
+    monkeypatch.setattr(sweep.time, "monotonic", lambda: next(clock))
+    tracker = sweep._SuiteProgress(total=4, enabled=True)
+    tracker.done("seed-1", "skipped", running=2)  # finished before: says nothing of the rest
+    assert capsys.readouterr().err == "[1/4 done] seed-1 skipped; 2 running, 1 queued\n"
+    tracker.done("seed-2", "started", running=2)  # one computed run in 1 h: 2 left, 2 h
+    assert capsys.readouterr().err.endswith("; 2 running, 0 queued, ETA 2:00:00\n")

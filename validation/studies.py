@@ -39,7 +39,7 @@ from protodisk.analysis.report import analyze_run
 from protodisk.analysis.torque import dadt_torque, planet_torques
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
-from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
+from protodisk.sweep import COMPLETE, REUSED, SuiteRun, load_suite, run_suite
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"
@@ -1045,6 +1045,17 @@ def full_study(report: Report, study: str, suites: Path, full: bool = True) -> N
     if not done:
         return
     report.text(f"Suite {path.name}: {len(done)} runs read from {suite.directory}.")
+    reused = table[table["status"] == REUSED]
+    if len(reused):
+        sources = (Path(row["reused_from"]) for _, row in reused.iterrows())
+        copies = "; ".join(
+            f"{name} from {source.relative_to(source.parents[2])}"  # SUITE/runs/RUN
+            for name, source in zip(reused["name"], sources, strict=True)
+        )
+        report.text(
+            f"{len(reused)} of them copied from another suite's run made from the same run "
+            f"file (the suite's `reuse`; same inputs and seed, same bits): {copies}."
+        )
     runs = [load_run(r.name, r.run, r.run_dir) for r in done]
     if full:
         report.text(run_costs(runs))

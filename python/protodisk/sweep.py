@@ -16,7 +16,9 @@ from its parameters) with checkpoints. Runs go to a Dask cluster: a
 LocalCluster sized to the machine by default, or any scheduler by address
 (dask-jobqueue for Slurm, PBS or HTCondor: docs/suites.md). Runs are started
 or resumed through ``run.start_or_resume`` (never discarding a run
-already there); a run already complete is skipped; a run whose worker dies is
+already there); a run already complete is skipped; a run with no directory yet
+that a suite named by ``reuse = [...]`` has already finished from the same run
+file is copied from there (status "reused"); a run whose worker dies is
 retried by Dask and resumes from its newest readable checkpoint. A run that
 fails is recorded (status "failed", the error, the last time reached) in
 DIRECTORY/status/NAME.json and the others go on. The table of every run, with
@@ -85,6 +87,13 @@ class SuiteFile(BaseModel):
     directory: str | None = Field(None, description="suite directory; default the suite's name")
     axes: dict[str, list[Any] | Range] = Field(min_length=1)
     threads_per_run: int = Field(1, ge=1)
+    reuse: list[str] = Field(
+        [],
+        description=(
+            "suite files (relative to this one) whose finished runs are copied, not run "
+            "again, where one was made from the same run file"
+        ),
+    )
 
     @field_validator("axes")
     @classmethod
@@ -162,6 +171,7 @@ class Suite:
     path: Path
     directory: Path
     runs: list[SuiteRun]
+    reuse: list[Path]
 
     @property
     def axes(self) -> list[str]:
@@ -214,19 +224,26 @@ def load_suite(path: str | Path) -> Suite:
     names = [r.name for r in runs]
     if len(set(names)) != len(names):
         raise ConfigError(f"{path}: axes give repeated runs: {sorted(names)}")
-    return Suite(spec, path, directory, runs)
+    reuse = [(path.parent / other).resolve() for other in spec.reuse]
+    for other in reuse:
+        if not other.is_file():
+            raise ConfigError(f"{path}: reuse: {other}: no such suite file")
+        if other == path.resolve():
+            raise ConfigError(f"{path}: reuse: {other} is this suite itself")
+    return Suite(spec, path, directory, runs, reuse)
 
 
 #: What happened to a run, in the table's ``status`` column and its status record.
 STARTED = "started"  # computed from t = 0 to its end time (then analysed) in this pass
 RESUMED = "resumed"  # continued from its newest readable checkpoint to its end time
 SKIPPED = "skipped"  # already finished and analysed: nothing computed in this pass
+REUSED = "reused"  # copied from a finished run of a reused suite made from the same run file
 FAILED = "failed"  # raised: see error_type, error and time_reached_years
 STOPPED = "stopped"  # by a signal or its wall-time budget, checkpoint written: run again
 NOT_RUN = "not run"  # no record yet (only in tables read back before a run was tried)
-STATUSES = (STARTED, RESUMED, SKIPPED, FAILED, STOPPED, NOT_RUN)
+STATUSES = (STARTED, RESUMED, SKIPPED, REUSED, FAILED, STOPPED, NOT_RUN)
 #: Statuses of a run that reached its end time and was analysed.
-COMPLETE = (STARTED, RESUMED, SKIPPED)
+COMPLETE = (STARTED, RESUMED, SKIPPED, REUSED)
 
 
 def run_is_complete(run_dir: Path, t_end_years: float | None = None) -> bool:
@@ -378,7 +395,7 @@ SUMMARY_COLUMNS = (
     "first_clump_time_years",
 )
 #: Columns on every row, failed or not, after the name and the axes.
-STATUS_COLUMNS = ("status", "error_type", "error", "time_reached_years", "wall_s")
+STATUS_COLUMNS = ("status", "error_type", "error", "time_reached_years", "wall_s", "reused_from")
 
 
 def task_key(suite: Suite, run: SuiteRun, token: str = "") -> str:
@@ -462,7 +479,10 @@ def run_suite(
     else:
         chosen = list(suite.runs)
     suite.directory.mkdir(parents=True, exist_ok=True)
+    reused = reuse_twins(suite, chosen, progress)
+    chosen = [r for r in chosen if r.name not in reused]
     results, stopped_by = _execute(suite, chosen, threads, scheduler, workers, client, progress)
+    results |= reused
     rows = []
     for r in suite.runs:
         if r.name in results:
@@ -475,6 +495,79 @@ def run_suite(
     if stopped_by is not None:
         raise _stopped_error(suite, table, stopped_by)
     return table
+
+
+def twin_of(run: SuiteRun, others: list[Suite]) -> SuiteRun | None:
+    """A finished run of ``others`` made from the same run file as ``run`` (its
+    directory aside) and ended at the same time: the same bits, as the engine
+    gives the same bits for the same inputs and seed whatever the threads."""
+    for other in (o for suite in others for o in suite.runs):
+        same_end = other.run.t_end_years == run.run.t_end_years
+        if not (same_end and _already_done(run.run, other.run_dir)):
+            continue
+        reached = _newest_checkpoint_time(other.run_dir)
+        # Not a twin once extended (protodisk resume --t-end-years) past its end's base step.
+        if reached is not None and reached < run.run.t_end_years + run.run.numerics.base_step_years:
+            return other
+    return None
+
+
+def copy_run(source: Path, target: Path) -> None:
+    """Copies a finished run directory to ``target`` (which must not exist) while
+    holding the source's lock: whole or not at all (a temporary beside ``target``,
+    renamed), the lock file left out. Raises RunLockedError while the source
+    is held elsewhere."""
+    import os
+    import shutil
+
+    from protodisk.run_directory import RunDirectory
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = target.parent / f".{target.name}.copying-{uuid.uuid4().hex[:8]}"
+    with RunDirectory(source).lock():
+        try:
+            shutil.copytree(source, temporary, ignore=shutil.ignore_patterns(".lock"))
+            os.rename(temporary, target)
+        finally:
+            shutil.rmtree(temporary, ignore_errors=True)
+
+
+def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[str, dict]:
+    """Copies each chosen run that has no directory yet from its twin among the
+    runs of the suites the suite file reuses (``twin_of``); returns their rows
+    (status "reused"), recorded in their status files. A run with a directory
+    of its own, or whose twin is held by another process, is left to be run."""
+    from protodisk.errors import RunLockedError
+
+    if not suite.reuse:
+        return {}
+    others = [load_suite(path) for path in suite.reuse]
+    rows = {}
+    for r in chosen:
+        if r.run_dir.exists():
+            continue
+        twin = twin_of(r, others)
+        if twin is None:
+            continue
+        started = time.monotonic()
+        try:
+            copy_run(twin.run_dir, r.run_dir)
+        except RunLockedError as error:
+            log.warning("%s: not reused from %s: %s", r.name, twin.run_dir, error)
+            continue
+        rows[r.name] = row = {
+            **analysis_row(r.run_dir),
+            "status": REUSED,
+            "error_type": None,
+            "error": None,
+            "reused_from": str(twin.run_dir),
+            "time_reached_years": _newest_checkpoint_time(r.run_dir),
+            "wall_s": time.monotonic() - started,
+        }
+        write_status(suite, r, {**row, "name": r.name, **r.parameters})
+        if progress:
+            print(f"{r.name}: reused (copied) from {twin.run_dir}", file=sys.stderr)
+    return rows
 
 
 def _state_of(row: dict) -> str:
@@ -654,6 +747,7 @@ class _SuiteProgress:
     def __init__(self, total: int, enabled: bool, every_s: float = 60.0) -> None:
         self.total, self.enabled, self.every_s = total, enabled, every_s
         self.finished = 0
+        self.computed = 0  # finished runs that computed (an ETA from skipped ones means nothing)
         self.start = self.last_report = time.monotonic()
         #: Run name → (time.monotonic(), simulated years) when last looked at.
         self.seen: dict[str, tuple[float, float]] = {}
@@ -691,19 +785,22 @@ class _SuiteProgress:
         """A line for a run that has finished its pass; while the sweep stops, the
         run's own state and no ETA (the runs left are stopping, not queued)."""
         self.finished += 1
+        self.computed += status != SKIPPED
         if not self.enabled:
             return
         if stopping:
             print(f"[{self.finished}/{self.total}] {name} {status}", file=sys.stderr)
             return
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / self.finished * (self.total - self.finished)
         from protodisk.progress import format_duration
 
         left = self.total - self.finished
+        eta = ""
+        if left and self.computed:
+            elapsed = time.monotonic() - self.start
+            eta = f", ETA {format_duration(elapsed / self.computed * left)}"
         print(
             f"[{self.finished}/{self.total} done] {name} {status}; {min(running, left)} running, "
-            f"{left - min(running, left)} queued, ETA {format_duration(eta)}",
+            f"{left - min(running, left)} queued{eta}",
             file=sys.stderr,
         )
 
@@ -778,7 +875,7 @@ def write_report(suite: Suite, table: pd.DataFrame) -> list[Path]:
         if column not in table.columns:
             table[column] = None
     table = table[columns]
-    for column in ("status", "error_type", "error"):
+    for column in ("status", "error_type", "error", "reused_from"):
         table[column] = table[column].astype(object).where(table[column].notna(), None)
     with atomic_path(suite.directory / "table.parquet") as temporary:
         table.to_parquet(temporary, index=False)
