@@ -85,6 +85,7 @@ def test_a_four_run_suite_completes_with_its_parameters(tmp_path, cluster):
     stamps = [f.stat().st_mtime_ns for f in files]
     again = run_suite(tmp_path / "suite.toml", client=cluster, progress=False)
     assert set(again["status"]) == {"skipped"}
+    assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
     assert [f.stat().st_mtime_ns for f in files] == stamps
     assert len(read_table(tmp_path / "suite.toml")) == 4
     # A run analysed again by hand (another fit window): the report shows the new figures.
@@ -168,6 +169,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(t
     # The copy is the suite's own run from now on; a run ended elsewhere is no twin.
     again = run_suite(path, client=cluster, progress=False).set_index("name")
     assert set(again["status"]) == {"skipped"}
+    assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
     later = load_suite(write_suite(later, axes=seeds.format(1, 2), t_end=0.6))
     assert twin_of(later.runs[0], [load_suite(first / "suite.toml")]) is None
     assert twin_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")]) is not None

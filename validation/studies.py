@@ -39,7 +39,7 @@ from protodisk.analysis.report import analyze_run
 from protodisk.analysis.torque import dadt_torque, planet_torques
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
-from protodisk.sweep import COMPLETE, REUSED, SuiteRun, load_suite, run_suite
+from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"
@@ -1045,7 +1045,8 @@ def full_study(report: Report, study: str, suites: Path, full: bool = True) -> N
     if not done:
         return
     report.text(f"Suite {path.name}: {len(done)} runs read from {suite.directory}.")
-    reused = table[table["status"] == REUSED]
+    copied = table.get("reused_from", pd.Series(None, index=table.index)).notna()
+    reused = table[table["name"].isin([r.name for r in done]) & copied]
     if len(reused):
         sources = (Path(row["reused_from"]) for _, row in reused.iterrows())
         copies = "; ".join(

@@ -487,6 +487,10 @@ def run_suite(
     for r in suite.runs:
         if r.name in results:
             row = results[r.name]
+            copied_from = (records[r.name] or {}).get("reused_from")
+            if row["status"] == SKIPPED and copied_from:  # still the copy it was
+                row = {**row, "reused_from": copied_from}
+                write_status(suite, r, {**row, "name": r.name, **r.parameters})
         else:
             row = records[r.name] or {"status": NOT_RUN}
         rows.append({**row, "name": r.name, **r.parameters})
