@@ -42,41 +42,58 @@ impl<'a, T> DistinctSlots<'a, T> {
     }
 }
 
-/// True when `slots` rise strictly (so they are distinct).
-fn strictly_rising(slots: &[u32]) -> bool {
-    slots.par_windows(2).with_min_len(MIN_PARALLEL_SLOTS).all(|pair| pair[0] < pair[1])
+/// The slots of a sub-step's active particles, rising strictly (so distinct):
+/// checked once, when made, for every update that hands them to threads.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ActiveSlots(Vec<u32>);
+
+impl ActiveSlots {
+    /// The slots, which must rise strictly.
+    pub fn new(slots: Vec<u32>) -> ActiveSlots {
+        let rising =
+            slots.par_windows(2).with_min_len(MIN_PARALLEL_SLOTS).all(|pair| pair[0] < pair[1]);
+        assert!(rising, "active slots must rise strictly");
+        ActiveSlots(slots)
+    }
+
+    /// Every slot of `count` particles.
+    pub fn all(count: usize) -> ActiveSlots {
+        ActiveSlots((0..count as u32).collect())
+    }
+}
+
+impl std::ops::Deref for ActiveSlots {
+    type Target = [u32];
+
+    fn deref(&self) -> &[u32] {
+        &self.0
+    }
 }
 
 /// Calls `update(k, element)` for the k-th of `slots` with that slot's
-/// element of `column`, spread over the threads. `slots` must rise strictly,
-/// as the active particles' do.
+/// element of `column`, spread over the threads.
 pub fn for_each_active<T: Send>(
     column: &mut [T],
-    slots: &[u32],
+    slots: &ActiveSlots,
     update: impl Fn(usize, &mut T) + Sync,
 ) {
-    assert!(strictly_rising(slots), "active slots must rise strictly");
-    let column = DistinctSlots::new(column);
-    slots.par_iter().enumerate().with_min_len(MIN_PARALLEL_SLOTS).for_each(|(k, &slot)| {
-        // SAFETY: the slots are distinct (checked above), so this call is
-        // the only one to reach this element.
-        update(k, unsafe { column.element(slot as usize) })
-    });
+    // A column of units as long as `column` (a Vec of zero-sized values allocates nothing).
+    let mut nothing = vec![(); column.len()];
+    for_each_active2(column, &mut nothing, slots, |k, element, _| update(k, element));
 }
 
 /// `for_each_active` over two columns at once.
 pub fn for_each_active2<T: Send, U: Send>(
     first: &mut [T],
     second: &mut [U],
-    slots: &[u32],
+    slots: &ActiveSlots,
     update: impl Fn(usize, &mut T, &mut U) + Sync,
 ) {
-    assert!(strictly_rising(slots), "active slots must rise strictly");
     let (first, second) = (DistinctSlots::new(first), DistinctSlots::new(second));
     slots.par_iter().enumerate().with_min_len(MIN_PARALLEL_SLOTS).for_each(|(k, &slot)| {
         let slot = slot as usize;
-        // SAFETY: the slots are distinct (checked above), so this call is
-        // the only one to reach these elements.
+        // SAFETY: the slots are distinct (checked when `slots` was made), so
+        // this call is the only one to reach these elements.
         unsafe { update(k, first.element(slot), second.element(slot)) }
     });
 }
@@ -90,6 +107,7 @@ mod tests {
         let slots: Vec<u32> = (0..10_000).filter(|s| s % 3 != 1).collect();
         let mut column = vec![0u32; 10_000];
         let mut second = vec![0.0f64; 10_000];
+        let slots = ActiveSlots::new(slots);
         for_each_active2(&mut column, &mut second, &slots, |k, a, b| {
             *a += 1 + k as u32;
             *b = 0.5;
@@ -106,7 +124,6 @@ mod tests {
     #[test]
     #[should_panic(expected = "rise strictly")]
     fn a_repeated_slot_is_refused() {
-        let mut column = vec![0u8; 4];
-        for_each_active(&mut column, &[1, 2, 2], |_, element| *element += 1);
+        ActiveSlots::new(vec![1, 2, 2]);
     }
 }

@@ -23,7 +23,7 @@ use crate::neighbours::{
     NearbyParticles, NeighbourLists, BOX_MARGIN,
 };
 use crate::pair_sum::{PairSums, SourceSlice};
-use crate::slots::{for_each_active, for_each_active2, MIN_PARALLEL_SLOTS};
+use crate::slots::{for_each_active, for_each_active2, ActiveSlots, MIN_PARALLEL_SLOTS};
 use crate::sph::balsara_factor;
 use crate::sph::pairs::{density_at, force_on, GasView, PairState};
 use crate::timestep::rung_step;
@@ -343,7 +343,7 @@ impl System {
     pub(super) fn evaluate(
         &mut self,
         t: f64,
-        gas: &[u32],
+        gas: &ActiveSlots,
         bodies: &[usize],
         fitted: bool,
     ) -> Result<()> {
@@ -468,7 +468,7 @@ impl System {
     fn density_phase(
         &mut self,
         t: f64,
-        gas: &[u32],
+        gas: &ActiveSlots,
         body_positions: &[[f64; 3]],
         neighbours: &NeighbourLists,
     ) {
@@ -559,7 +559,7 @@ impl System {
     fn force_phase(
         &mut self,
         t: f64,
-        gas: &[u32],
+        gas: &ActiveSlots,
         fitted: bool,
         body_positions: &[[f64; 3]],
         neighbours: &NeighbourLists,

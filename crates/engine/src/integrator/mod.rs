@@ -48,7 +48,7 @@ use crate::error::{EngineError, Result};
 use crate::gravity::check_theta;
 use crate::neighbours::NeighbourLists;
 use crate::particles::PointMasses;
-use crate::slots::{for_each_active, MIN_PARALLEL_SLOTS};
+use crate::slots::{for_each_active, ActiveSlots, MIN_PARALLEL_SLOTS};
 use crate::sph::SphParams;
 use crate::timestep::Criterion::{
     self, Acceleration, BaseStep, Courant, Energy, NeighbourLimiter, Planets, Synchronisation,
@@ -250,7 +250,7 @@ impl System {
         let mut system =
             System::assemble(gas, gas_fields, bodies, has_star, physics, numerics, time, 0)?;
         system.fix_orbits(fixed_orbit)?;
-        let all_gas: Vec<u32> = (0..system.gas.len() as u32).collect();
+        let all_gas = ActiveSlots::all(system.gas.len());
         let all_bodies: Vec<usize> = (0..system.bodies.len()).collect();
         system.rebuild(0.0);
         system.evaluate(0.0, &all_gas, &all_bodies, true)?;
@@ -535,7 +535,7 @@ impl System {
         let before = self.profile.clone();
         let ticks = self.ticks();
         let max_rung = self.numerics.max_rung;
-        let all_gas: Vec<u32> = (0..self.gas.len() as u32).collect();
+        let all_gas = ActiveSlots::all(self.gas.len());
         let all_bodies: Vec<usize> = (0..self.bodies.len()).collect();
         for i in 0..self.gas.len() {
             self.gas.reference_time[i] = 0.0;
@@ -577,7 +577,7 @@ impl System {
             for list in &mut self.by_rung[shallowest as usize..] {
                 list.clear();
             }
-            for &s in &active {
+            for &s in active.iter() {
                 self.by_rung[self.gas.rung[s as usize] as usize].push(s);
             }
             self.profile.bookkeeping_s += start.elapsed().as_secs_f64();
@@ -600,12 +600,12 @@ impl System {
     }
 
     /// Gas slots on rung `shallowest` or deeper, in slot order.
-    fn active_gas(&self, shallowest: u8) -> Vec<u32> {
+    fn active_gas(&self, shallowest: u8) -> ActiveSlots {
         let mut active = self.by_rung[shallowest as usize..].concat();
         // The lists are each in slot order: a merge of sorted runs, which
         // the stable sort (of each thread's part, then of the parts) finds and merges.
         active.par_sort();
-        active
+        ActiveSlots::new(active)
     }
 
     /// Position of the star at `t` (the origin without one).
@@ -633,7 +633,7 @@ impl System {
     /// Kicks by half of each particle's step: velocities, and the internal
     /// energy of adiabatic gas (with cooling and the cap). Returns the
     /// velocity change of each gas particle, in the order given.
-    fn kick(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
+    fn kick(&mut self, t: f64, gas: &ActiveSlots, bodies: &[usize]) -> Vec<[f64; 3]> {
         let base = self.numerics.base_step;
         let two_d = self.physics.two_d;
         let centre = self.star_position(t);
@@ -710,7 +710,13 @@ impl System {
     /// `closing`: the velocity changes of their closing half kicks at `t`
     /// (`close_steps`), reported to the drifting tree with these as one
     /// kick; None at the start of a base step, where the tree is rebuilt.
-    fn open_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize], closing: Option<&[[f64; 3]]>) {
+    fn open_steps(
+        &mut self,
+        t: f64,
+        gas: &ActiveSlots,
+        bodies: &[usize],
+        closing: Option<&[[f64; 3]]>,
+    ) {
         let start = Instant::now();
         let opening = self.kick(t, gas, bodies);
         if let Some(closing) = closing {
@@ -732,7 +738,7 @@ impl System {
     /// Returns the gas particles' velocity changes (`open_steps` reports
     /// them to the drifting tree; after the last sub-step of a base step the
     /// tree is rebuilt instead).
-    fn close_steps(&mut self, t: f64, gas: &[u32], bodies: &[usize]) -> Vec<[f64; 3]> {
+    fn close_steps(&mut self, t: f64, gas: &ActiveSlots, bodies: &[usize]) -> Vec<[f64; 3]> {
         let start = Instant::now();
         self.gas.move_to_reference_in(gas, t);
         // In order: the star (first) is at t before the fixed orbits are placed about it.

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use crate::ensure_argument;
 use crate::error::Result;
-use crate::slots::for_each_active2;
+use crate::slots::{for_each_active2, ActiveSlots};
 
 /// Entry k of the result is `values[order[k]]` (a gather, on all threads).
 fn reordered<T: Copy + Send + Sync>(values: &[T], order: &[u32]) -> Vec<T> {
@@ -132,7 +132,7 @@ impl Motion {
 
     /// Moves the particles in `slots` (strictly rising) to their positions at
     /// `time`, their new reference time.
-    pub fn move_to_reference_in(&mut self, slots: &[u32], time: f64) {
+    pub fn move_to_reference_in(&mut self, slots: &ActiveSlots, time: f64) {
         let velocity = &self.velocity;
         for_each_active2(&mut self.position, &mut self.reference_time, slots, |k, x, reference| {
             *x = drifted(*x, velocity[slots[k] as usize], time - *reference);
