@@ -192,6 +192,25 @@ def test_bad_suite_files_fail_before_any_run(tmp_path, axes, combine, message):
     assert not (tmp_path / "tiny").exists()
 
 
+@pytest.mark.parametrize(
+    ("reused", "message"),
+    [
+        (None, "other.toml: no such suite file"),
+        ('"initial_conditions.seeed" = [1]', "unknown field 'seeed'"),
+    ],
+)
+def test_a_suite_reusing_a_missing_or_bad_suite_fails_before_any_run(tmp_path, reused, message):
+    path = write_suite(tmp_path)
+    path.write_text(path.read_text().replace("combine", 'reuse = ["other.toml"]\ncombine'))
+    if reused is not None:
+        (tmp_path / "other.toml").write_text(
+            SUITE.format(combine="grid", axes=reused).replace("tiny", "other")
+        )
+    with pytest.raises(ConfigError, match=message):
+        run_suite(path, progress=False)
+    assert not (tmp_path / "tiny").exists()
+
+
 @pytest.mark.parametrize("path", sorted((EXAMPLES / "suites").glob("*.toml")), ids=lambda p: p.stem)
 def test_example_suites_expand(path):
     suite = load_suite(path)

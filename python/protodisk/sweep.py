@@ -171,15 +171,18 @@ class Suite:
     path: Path
     directory: Path
     runs: list[SuiteRun]
-    reuse: list[Path]
+    #: The suites whose finished runs this one copies (``reuse_twins``).
+    reuse: list[Suite]
 
     @property
     def axes(self) -> list[str]:
         return list(self.spec.axes)
 
 
-def load_suite(path: str | Path) -> Suite:
-    """Reads a suite file and expands and validates every run; errors name the problem."""
+def load_suite(path: str | Path, with_reuse: bool = True) -> Suite:
+    """Reads a suite file and expands and validates every run, and those of the
+    suites it reuses (``with_reuse``; their own ``reuse`` not read); errors
+    name the problem."""
     path = Path(path)
     spec = load_toml(path, SuiteFile, "suite file")
     base_path = (path.parent / spec.base).resolve()
@@ -224,12 +227,13 @@ def load_suite(path: str | Path) -> Suite:
     names = [r.name for r in runs]
     if len(set(names)) != len(names):
         raise ConfigError(f"{path}: axes give repeated runs: {sorted(names)}")
-    reuse = [(path.parent / other).resolve() for other in spec.reuse]
-    for other in reuse:
+    reuse = []
+    for other in (path.parent / name for name in spec.reuse if with_reuse):
         if not other.is_file():
-            raise ConfigError(f"{path}: reuse: {other}: no such suite file")
-        if other == path.resolve():
+            raise ConfigError(f"{path}: reuse: {other.resolve()}: no such suite file")
+        if other.resolve() == path.resolve():
             raise ConfigError(f"{path}: reuse: {other} is this suite itself")
+        reuse.append(load_suite(other, with_reuse=False))
     return Suite(spec, path, directory, runs, reuse)
 
 
@@ -543,14 +547,11 @@ def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[st
     of its own, or whose twin is held by another process, is left to be run."""
     from protodisk.errors import RunLockedError
 
-    if not suite.reuse:
-        return {}
-    others = [load_suite(path) for path in suite.reuse]
-    rows = {}
+    rows: dict[str, dict] = {}
     for r in chosen:
         if r.run_dir.exists():
             continue
-        twin = twin_of(r, others)
+        twin = twin_of(r, suite.reuse)
         if twin is None:
             continue
         started = time.monotonic()
