@@ -141,14 +141,19 @@ def test_a_killed_worker_resumes_its_run_from_the_checkpoint(tmp_path):
                 assert np.array_equal(a[family][name][()], b[family][name][()]), name
 
 
+def reusing(path: Path, other: str) -> Path:
+    """The suite file at ``path`` made to reuse the suite file ``other``."""
+    path.write_text(path.read_text().replace("combine", f'reuse = ["{other}"]\ncombine'))
+    return path
+
+
 def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(tmp_path, cluster):
     seeds = '"initial_conditions.seed" = [{}, {}]'
     first, second, alone, later = (tmp_path / n for n in ("first", "second", "alone", "later"))
     for folder in (first, second, alone, later):
         folder.mkdir()
     run_suite(write_suite(first, axes=seeds.format(1, 2)), client=cluster, progress=False)
-    path = write_suite(second, axes=seeds.format(2, 3))
-    path.write_text(path.read_text().replace("combine", 'reuse = ["../first/suite.toml"]\ncombine'))
+    path = reusing(write_suite(second, axes=seeds.format(2, 3)), "../first/suite.toml")
     table = run_suite(path, client=cluster, progress=False).set_index("name")
     assert table.loc["seed-2", "status"] == "reused" and table.loc["seed-3", "status"] == "started"
     assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
@@ -166,13 +171,30 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(t
                     assert np.array_equal(a[family][field][()], b[family][field][()]), field
     assert not (copied / ".lock").exists()  # the source's holder stays the source's
     assert not list(second.rglob("*.copying-*"))
-    # The copy is the suite's own run from now on; a run ended elsewhere is no twin.
+    # The copy is the suite's own run from now on.
     again = run_suite(path, client=cluster, progress=False).set_index("name")
     assert set(again["status"]) == {"skipped"}
     assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
-    later = load_suite(write_suite(later, axes=seeds.format(1, 2), t_end=0.6))
-    assert twin_of(later.runs[0], [load_suite(first / "suite.toml")]) is None
     assert twin_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")]) is not None
+    # A longer run goes on from a copy of the shorter one, to the bits of a run made at once.
+    longer = reusing(write_suite(later, axes=seeds.format(1, 2), t_end=0.8), "../first/suite.toml")
+    table = run_suite(longer, client=cluster, progress=False).set_index("name")
+    assert set(table["status"]) == {"resumed"}
+    assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
+    straight = tmp_path / "straight"
+    straight.mkdir()
+    once = write_suite(straight, axes=seeds.format(2, 3), t_end=0.8)
+    run_suite(once, client=cluster, progress=False)
+    with (
+        h5py.File(later / "tiny" / "runs" / "seed-2" / "checkpoints" / "checkpoint.h5") as a,
+        h5py.File(straight / "tiny" / "runs" / "seed-2" / "checkpoints" / "checkpoint.h5") as b,
+    ):
+        assert a.attrs["time"] == b.attrs["time"] > 0.8 * 2 * np.pi - 1e-9
+        for family in ("gas", "bodies"):
+            for field in a[family]:
+                assert np.array_equal(a[family][field][()], b[family][field][()]), field
+    # A run that ended later is no twin of a shorter one.
+    assert twin_of(load_suite(first / "suite.toml").runs[1], [load_suite(once)]) is None
 
 
 @pytest.mark.parametrize(

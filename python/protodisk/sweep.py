@@ -18,7 +18,8 @@ LocalCluster sized to the machine by default, or any scheduler by address
 or resumed through ``run.start_or_resume`` (never discarding a run
 already there); a run already complete is skipped; a run with no directory yet
 that a suite named by ``reuse = [...]`` has already finished from the same run
-file is copied from there (status "reused"); a run whose worker dies is
+file is copied from there (status "reused"), or continued from a copy of one
+that ended earlier; a run whose worker dies is
 retried by Dask and resumes from its newest readable checkpoint. A run that
 fails is recorded (status "failed", the error, the last time reached) in
 DIRECTORY/status/NAME.json and the others go on. The table of every run, with
@@ -483,7 +484,7 @@ def run_suite(
     else:
         chosen = list(suite.runs)
     suite.directory.mkdir(parents=True, exist_ok=True)
-    reused = reuse_twins(suite, chosen, progress)
+    reused, copied = reuse_twins(suite, chosen, progress)
     chosen = [r for r in chosen if r.name not in reused]
     results, stopped_by = _execute(suite, chosen, threads, scheduler, workers, client, progress)
     results |= reused
@@ -491,8 +492,9 @@ def run_suite(
     for r in suite.runs:
         if r.name in results:
             row = results[r.name]
-            copied_from = (records[r.name] or {}).get("reused_from")
-            if row["status"] == SKIPPED and copied_from:  # still the copy it was
+            # A copy stays one, however later passes find it (skipped, or continued).
+            copied_from = copied.get(r.name) or (records[r.name] or {}).get("reused_from")
+            if copied_from and row.get("reused_from") is None:
                 row = {**row, "reused_from": copied_from}
                 write_status(suite, r, {**row, "name": r.name, **r.parameters})
         else:
@@ -506,18 +508,29 @@ def run_suite(
 
 
 def twin_of(run: SuiteRun, others: list[Suite]) -> SuiteRun | None:
-    """A finished run of ``others`` made from the same run file as ``run`` (its
-    directory aside) and ended at the same time: the same bits, as the engine
-    gives the same bits for the same inputs and seed whatever the threads."""
+    """The finished run of ``others`` made from the same run file as ``run`` (its
+    directory aside) that ended at ``run``'s end time, else the one of them
+    that ended latest before it (None: none did). The engine gives the same
+    bits for the same inputs and seed whatever the threads, and a run
+    continued from its checkpoint the bits of one never stopped, so a copy of
+    it is ``run``, or ``run`` up to that run's end."""
+    from protodisk.run_directory import changed_fields
+
+    wanted = run.run.model_dump(mode="json")
+    best = None
     for other in (o for suite in others for o in suite.runs):
-        same_end = other.run.t_end_years == run.run.t_end_years
-        if not (same_end and _already_done(run.run, other.run_dir)):
+        end = other.run.t_end_years
+        if end > run.run.t_end_years or (best is not None and end <= best.run.t_end_years):
+            continue
+        if changed_fields(other.run.model_dump(mode="json"), wanted):
+            continue
+        if not _already_done(other.run, other.run_dir):
             continue
         reached = _newest_checkpoint_time(other.run_dir)
         # Not a twin once extended (protodisk resume --t-end-years) past its end's base step.
-        if reached is not None and reached < run.run.t_end_years + run.run.numerics.base_step_years:
-            return other
-    return None
+        if reached is not None and reached < end + other.run.numerics.base_step_years:
+            best = other
+    return best
 
 
 def copy_run(source: Path, target: Path) -> None:
@@ -540,14 +553,20 @@ def copy_run(source: Path, target: Path) -> None:
             shutil.rmtree(temporary, ignore_errors=True)
 
 
-def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[str, dict]:
+def reuse_twins(
+    suite: Suite, chosen: list[SuiteRun], progress: bool
+) -> tuple[dict[str, dict], dict[str, str]]:
     """Copies each chosen run that has no directory yet from its twin among the
-    runs of the suites the suite file reuses (``twin_of``); returns their rows
-    (status "reused"), recorded in their status files. A run with a directory
-    of its own, or whose twin is held by another process, is left to be run."""
+    runs of the suites the suite file reuses (``twin_of``). Returns the rows of
+    the runs that are then complete (status "reused"), recorded in their
+    status files, and the source of every copy (a copy of a run that ended
+    earlier is continued from its checkpoint by the pass). A run with a
+    directory of its own, or whose twin is held by another process, is left
+    to be run."""
     from protodisk.errors import RunLockedError
 
     rows: dict[str, dict] = {}
+    copied: dict[str, str] = {}
     for r in chosen:
         if r.run_dir.exists():
             continue
@@ -560,6 +579,13 @@ def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[st
         except RunLockedError as error:
             log.warning("%s: not reused from %s: %s", r.name, twin.run_dir, error)
             continue
+        copied[r.name] = str(twin.run_dir)
+        ended = twin.run.t_end_years
+        if progress:
+            going_on = "" if ended == r.run.t_end_years else f", to go on from {ended:g} yr"
+            print(f"{r.name}: copied from {twin.run_dir}{going_on}", file=sys.stderr)
+        if ended < r.run.t_end_years:
+            continue
         rows[r.name] = row = {
             **analysis_row(r.run_dir),
             "status": REUSED,
@@ -570,9 +596,7 @@ def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[st
             "wall_s": time.monotonic() - started,
         }
         write_status(suite, r, {**row, "name": r.name, **r.parameters})
-        if progress:
-            print(f"{r.name}: reused (copied) from {twin.run_dir}", file=sys.stderr)
-    return rows
+    return rows, copied
 
 
 def _state_of(row: dict) -> str:
