@@ -13,9 +13,10 @@ import pandas as pd
 import pytest
 from distributed import Client, LocalCluster
 
+import protodisk
 from protodisk import Run, ic
 from protodisk.config import ConfigError
-from protodisk.sweep import load_suite, read_table, run_suite, twin_of
+from protodisk.sweep import load_suite, read_table, run_suite, twins_of
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -85,7 +86,6 @@ def test_a_four_run_suite_completes_with_its_parameters(tmp_path, cluster):
     stamps = [f.stat().st_mtime_ns for f in files]
     again = run_suite(tmp_path / "suite.toml", client=cluster, progress=False)
     assert set(again["status"]) == {"skipped"}
-    assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
     assert [f.stat().st_mtime_ns for f in files] == stamps
     assert len(read_table(tmp_path / "suite.toml")) == 4
     # A run analysed again by hand (another fit window): the report shows the new figures.
@@ -147,7 +147,9 @@ def reusing(path: Path, other: str) -> Path:
     return path
 
 
-def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(tmp_path, cluster):
+def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
+    tmp_path, cluster, monkeypatch
+):
     seeds = '"initial_conditions.seed" = [{}, {}]'
     first, second, alone, later = (tmp_path / n for n in ("first", "second", "alone", "later"))
     for folder in (first, second, alone, later):
@@ -175,7 +177,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(t
     again = run_suite(path, client=cluster, progress=False).set_index("name")
     assert set(again["status"]) == {"skipped"}
     assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
-    assert twin_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")]) is not None
+    assert twins_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")])
     # A longer run goes on from a copy of the shorter one, to the bits of a run made at once.
     longer = reusing(write_suite(later, axes=seeds.format(1, 2), t_end=0.8), "../first/suite.toml")
     table = run_suite(longer, client=cluster, progress=False).set_index("name")
@@ -194,7 +196,10 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(t
             for field in a[family]:
                 assert np.array_equal(a[family][field][()], b[family][field][()]), field
     # A run that ended later is no twin of a shorter one.
-    assert twin_of(load_suite(first / "suite.toml").runs[1], [load_suite(once)]) is None
+    assert not twins_of(load_suite(first / "suite.toml").runs[1], [load_suite(once)])
+    # Nor is a run of another code version: its bits need not be this code's.
+    monkeypatch.setattr(protodisk, "__version__", "0.0.0-other")
+    assert not twins_of(load_suite(longer).runs[1], [load_suite(once)])
 
 
 @pytest.mark.parametrize(

@@ -1050,7 +1050,7 @@ def full_study(report: Report, study: str, suites: Path, full: bool = True) -> N
     if len(reused):
         sources = (Path(row["reused_from"]) for _, row in reused.iterrows())
         copies = "; ".join(
-            f"{name} from {source.relative_to(source.parents[2])}"  # SUITE/runs/RUN
+            f"{name} from {Path(*source.parts[-3:])}"  # SUITE/runs/RUN
             for name, source in zip(reused["name"], sources, strict=True)
         )
         report.text(

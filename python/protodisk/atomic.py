@@ -28,7 +28,8 @@ def _umask_mode() -> int:
     return 0o666 & ~mask  # pragma: no cover
 
 
-def _fsync_directory(directory: Path) -> None:
+def fsync_directory(directory: Path) -> None:
+    """Flushes a directory's entries (new and renamed files) to the disk."""
     try:
         handle = os.open(directory, os.O_RDONLY)
     except OSError:  # pragma: no cover - platforms without directory handles
@@ -61,7 +62,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
-    _fsync_directory(path.parent)
+    fsync_directory(path.parent)
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

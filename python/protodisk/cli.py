@@ -431,7 +431,8 @@ def _sweep(args: argparse.Namespace) -> int | None:
     for option, value in (("--workers", args.workers), ("--threads-per-run", args.threads_per_run)):
         if value is not None and value < 1:
             raise UsageError(f"{option} {value}: expected a whole number >= 1")
-    suite = sweep.load_suite(args.suite)
+    # A report reads this suite's runs only: the suites it reuses need not be there.
+    suite = sweep.load_suite(args.suite, load_reused=not args.report)
     if args.report:
         table = sweep.read_table(suite)
         if table["status"].eq(sweep.NOT_RUN).all():

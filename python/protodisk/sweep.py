@@ -172,17 +172,17 @@ class Suite:
     path: Path
     directory: Path
     runs: list[SuiteRun]
-    #: The suites whose finished runs this one copies (``reuse_twins``).
-    reuse: list[Suite]
+    #: The suites (``spec.reuse``) whose finished runs this one copies (``reuse_twins``).
+    reused_suites: list[Suite]
 
     @property
     def axes(self) -> list[str]:
         return list(self.spec.axes)
 
 
-def load_suite(path: str | Path, with_reuse: bool = True) -> Suite:
+def load_suite(path: str | Path, load_reused: bool = True) -> Suite:
     """Reads a suite file and expands and validates every run, and those of the
-    suites it reuses (``with_reuse``; their own ``reuse`` not read); errors
+    suites it reuses (``load_reused``; their own ``reuse`` not read); errors
     name the problem."""
     path = Path(path)
     spec = load_toml(path, SuiteFile, "suite file")
@@ -228,14 +228,14 @@ def load_suite(path: str | Path, with_reuse: bool = True) -> Suite:
     names = [r.name for r in runs]
     if len(set(names)) != len(names):
         raise ConfigError(f"{path}: axes give repeated runs: {sorted(names)}")
-    reuse = []
-    for other in (path.parent / name for name in spec.reuse if with_reuse):
+    reused = []
+    for other in (path.parent / name for name in spec.reuse if load_reused):
         if not other.is_file():
             raise ConfigError(f"{path}: reuse: {other.resolve()}: no such suite file")
         if other.resolve() == path.resolve():
             raise ConfigError(f"{path}: reuse: {other} is this suite itself")
-        reuse.append(load_suite(other, with_reuse=False))
-    return Suite(spec, path, directory, runs, reuse)
+        reused.append(load_suite(other, load_reused=False))
+    return Suite(spec, path, directory, runs, reused)
 
 
 #: What happened to a run, in the table's ``status`` column and its status record.
@@ -484,7 +484,7 @@ def run_suite(
     else:
         chosen = list(suite.runs)
     suite.directory.mkdir(parents=True, exist_ok=True)
-    reused, copied = reuse_twins(suite, chosen, progress)
+    reused = reuse_twins(suite, chosen, progress)
     chosen = [r for r in chosen if r.name not in reused]
     results, stopped_by = _execute(suite, chosen, threads, scheduler, workers, client, progress)
     results |= reused
@@ -493,9 +493,9 @@ def run_suite(
         if r.name in results:
             row = results[r.name]
             # A copy stays one, however later passes find it (skipped, or continued).
-            copied_from = copied.get(r.name) or (records[r.name] or {}).get("reused_from")
-            if copied_from and row.get("reused_from") is None:
-                row = {**row, "reused_from": copied_from}
+            source = copied_from(r.run_dir)
+            if source != row.get("reused_from"):
+                row = {**row, "reused_from": source}
                 write_status(suite, r, {**row, "name": r.name, **r.parameters})
         else:
             row = records[r.name] or {"status": NOT_RUN}
@@ -507,96 +507,145 @@ def run_suite(
     return table
 
 
-def twin_of(run: SuiteRun, others: list[Suite]) -> SuiteRun | None:
-    """The finished run of ``others`` made from the same run file as ``run`` (its
-    directory aside) that ended at ``run``'s end time, else the one of them
-    that ended latest before it (None: none did). The engine gives the same
-    bits for the same inputs and seed whatever the threads, and a run
-    continued from its checkpoint the bits of one never stopped, so a copy of
-    it is ``run``, or ``run`` up to that run's end."""
+def _same_code(run_dir: Path) -> bool:
+    """True when the newest checkpoint of ``run_dir`` was written by this code
+    version and checkpoint format (its bits are this code's)."""
+    import h5py
+
+    from protodisk import __version__
+    from protodisk.run_directory import RunDirectory
+    from protodisk.simulation import CHECKPOINT_FORMAT
+
+    for path in RunDirectory(run_dir).checkpoint_candidates():
+        try:
+            with h5py.File(path, "r") as f:
+                found = (f.attrs.get("code_version"), f.attrs.get("format"))
+        except Exception:  # noqa: BLE001 - h5py reports damage as many types
+            continue
+        return found[0] == __version__ and found[1] == CHECKPOINT_FORMAT
+    return False
+
+
+def _is_twin(run: SuiteRun, other: SuiteRun) -> bool:
+    """True when ``other`` finished from ``run``'s run file (directory and
+    end time aside), at most at ``run``'s end, not extended past it since, and
+    by this code."""
     from protodisk.run_directory import changed_fields
 
-    wanted = run.run.model_dump(mode="json")
-    best = None
-    for other in (o for suite in others for o in suite.runs):
-        end = other.run.t_end_years
-        if end > run.run.t_end_years or (best is not None and end <= best.run.t_end_years):
-            continue
-        if changed_fields(other.run.model_dump(mode="json"), wanted):
-            continue
-        if not _already_done(other.run, other.run_dir):
-            continue
-        reached = _newest_checkpoint_time(other.run_dir)
-        # Not a twin once extended (protodisk resume --t-end-years) past its end's base step.
-        if reached is not None and reached < end + other.run.numerics.base_step_years:
-            best = other
-    return best
+    end = other.run.t_end_years
+    if end > run.run.t_end_years:
+        return False
+    if changed_fields(other.run.model_dump(mode="json"), run.run.model_dump(mode="json")):
+        return False
+    if not (other.run_dir.is_dir() and _already_done(other.run, other.run_dir)):
+        return False
+    reached = _newest_checkpoint_time(other.run_dir)
+    # Not a twin once extended (protodisk resume --t-end-years) past its end's base step.
+    if reached is None or reached >= end + other.run.numerics.base_step_years:
+        return False
+    return _same_code(other.run_dir)
 
 
-def copy_run(source: Path, target: Path) -> None:
-    """Copies a finished run directory to ``target`` (which must not exist) while
-    holding the source's lock: whole or not at all (a temporary beside ``target``,
-    renamed), the lock file left out. Raises RunLockedError while the source
-    is held elsewhere."""
+def twins_of(run: SuiteRun, others: list[Suite]) -> list[SuiteRun]:
+    """The finished runs of ``others`` made from the same run file as ``run``
+    (its directory aside) by this code: those that ended at ``run``'s end time
+    first, then the others by their end times, latest first. The engine gives
+    the same bits for the same inputs and seed whatever the threads, and a run
+    continued from its checkpoint the bits of one never stopped, so a copy of
+    one is ``run``, or ``run`` up to that one's end."""
+    found = [o for suite in others for o in suite.runs if _is_twin(run, o)]
+    return sorted(found, key=lambda o: -o.run.t_end_years)
+
+
+def copied_from(run_dir: Path) -> str | None:
+    """The run directory that ``run_dir`` was copied from (``copy_run``), else None."""
+    from protodisk.errors import RunDirectoryError
+    from protodisk.run_directory import RunDirectory
+
+    try:
+        return (RunDirectory(run_dir).read_record().get("origin") or {}).get("copied_from")
+    except RunDirectoryError:
+        return None
+
+
+def copy_run(twin: SuiteRun, run: SuiteRun) -> bool:
+    """Copies the twin's run directory to ``run``'s (which must not exist) while
+    holding the twin's lock, the twin checked again under it: whole or not at
+    all (copied to a temporary beside it, fsynced, renamed), the lock file left
+    out, the source named in the copy's run.json (``origin.copied_from``).
+    Returns False, having changed nothing, when the twin is held by another
+    process, is no longer a twin, or cannot be read or copied."""
     import os
     import shutil
 
+    from protodisk.atomic import fsync_directory
+    from protodisk.errors import RunDirectoryError
     from protodisk.run_directory import RunDirectory
 
-    target.parent.mkdir(parents=True, exist_ok=True)
+    source, target = twin.run_dir, run.run_dir
     temporary = target.parent / f".{target.name}.copying-{uuid.uuid4().hex[:8]}"
-    with RunDirectory(source).lock():
-        try:
+    try:
+        with RunDirectory(source).lock():
+            if not _is_twin(run, twin):
+                return False
+            target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copytree(source, temporary, ignore=shutil.ignore_patterns(".lock"))
-            os.rename(temporary, target)
-        finally:
-            shutil.rmtree(temporary, ignore_errors=True)
+            copy = RunDirectory(temporary)
+            record = copy.read_record()
+            record["origin"] = {**(record.get("origin") or {}), "copied_from": str(source)}
+            copy.write_record(record)
+            for folder, _, files in os.walk(temporary):
+                for name in files:
+                    with open(Path(folder) / name, "rb") as handle:
+                        os.fsync(handle.fileno())
+                fsync_directory(Path(folder))
+            os.rename(temporary, target)  # fails, changing nothing, if target is there now
+            fsync_directory(target.parent)
+            return True
+    except (OSError, RunDirectoryError) as error:  # a locked twin raises RunLockedError
+        log.warning("%s: not copied from %s: %s", run.name, source, error)
+        return False
+    finally:
+        shutil.rmtree(temporary, ignore_errors=True)
 
 
-def reuse_twins(
-    suite: Suite, chosen: list[SuiteRun], progress: bool
-) -> tuple[dict[str, dict], dict[str, str]]:
-    """Copies each chosen run that has no directory yet from its twin among the
-    runs of the suites the suite file reuses (``twin_of``). Returns the rows of
-    the runs that are then complete (status "reused"), recorded in their
-    status files, and the source of every copy (a copy of a run that ended
-    earlier is continued from its checkpoint by the pass). A run with a
-    directory of its own, or whose twin is held by another process, is left
-    to be run."""
-    from protodisk.errors import RunLockedError
-
+def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[str, dict]:
+    """Copies each chosen run that has no directory yet from its first twin
+    that can be copied (``twins_of``) among the runs of the suites the suite
+    file reuses, and records it in its status file: "reused" when the twin
+    ended at the run's end time, else "stopped" at the twin's end, for the
+    pass to continue it. Returns the rows of the reused runs. A run with a
+    directory of its own, or with no twin that can be copied, is left to be
+    run."""
     rows: dict[str, dict] = {}
-    copied: dict[str, str] = {}
     for r in chosen:
         if r.run_dir.exists():
             continue
-        twin = twin_of(r, suite.reuse)
+        started = time.monotonic()
+        twin = next((t for t in twins_of(r, suite.reused_suites) if copy_run(t, r)), None)
         if twin is None:
             continue
-        started = time.monotonic()
-        try:
-            copy_run(twin.run_dir, r.run_dir)
-        except RunLockedError as error:
-            log.warning("%s: not reused from %s: %s", r.name, twin.run_dir, error)
-            continue
-        copied[r.name] = str(twin.run_dir)
-        ended = twin.run.t_end_years
-        if progress:
-            going_on = "" if ended == r.run.t_end_years else f", to go on from {ended:g} yr"
-            print(f"{r.name}: copied from {twin.run_dir}{going_on}", file=sys.stderr)
+        ended, reached = twin.run.t_end_years, _newest_checkpoint_time(r.run_dir)
         if ended < r.run.t_end_years:
-            continue
-        rows[r.name] = row = {
-            **analysis_row(r.run_dir),
-            "status": REUSED,
-            "error_type": None,
-            "error": None,
+            row = {
+                "status": STOPPED,
+                "error_type": None,
+                "error": f"copied from {twin.run_dir} at t = {reached:.6g} yr, to go on from there",
+            }
+        else:
+            row = {**analysis_row(r.run_dir), "status": REUSED, "error_type": None, "error": None}
+        row |= {
             "reused_from": str(twin.run_dir),
-            "time_reached_years": _newest_checkpoint_time(r.run_dir),
+            "time_reached_years": reached,
             "wall_s": time.monotonic() - started,
         }
         write_status(suite, r, {**row, "name": r.name, **r.parameters})
-    return rows, copied
+        if row["status"] == REUSED:
+            rows[r.name] = row
+        if progress:
+            going_on = "" if row["status"] == REUSED else f", to go on from {reached:.6g} yr"
+            print(f"{r.name}: copied from {twin.run_dir}{going_on}", file=sys.stderr)
+    return rows
 
 
 def _state_of(row: dict) -> str:
@@ -776,7 +825,7 @@ class _SuiteProgress:
     def __init__(self, total: int, enabled: bool, every_s: float = 60.0) -> None:
         self.total, self.enabled, self.every_s = total, enabled, every_s
         self.finished = 0
-        self.computed = 0  # finished runs that computed (an ETA from skipped ones means nothing)
+        self.computed = 0  # runs computed to their end (an ETA from the others means nothing)
         self.start = self.last_report = time.monotonic()
         #: Run name → (time.monotonic(), simulated years) when last looked at.
         self.seen: dict[str, tuple[float, float]] = {}
@@ -814,7 +863,7 @@ class _SuiteProgress:
         """A line for a run that has finished its pass; while the sweep stops, the
         run's own state and no ETA (the runs left are stopping, not queued)."""
         self.finished += 1
-        self.computed += status != SKIPPED
+        self.computed += status in (STARTED, RESUMED)
         if not self.enabled:
             return
         if stopping:
@@ -888,7 +937,7 @@ def read_table(suite: Suite | str | Path) -> pd.DataFrame:
                 row = {"status": NOT_RUN}
         elif row["status"] in COMPLETE and (r.run_dir / "analysis" / "summary.json").is_file():
             row = {**row, **analysis_row(r.run_dir)}
-        rows.append({**row, "name": r.name, **r.parameters})
+        rows.append({**row, "reused_from": copied_from(r.run_dir), "name": r.name, **r.parameters})
     return _table(suite, rows)
 
 
