@@ -151,6 +151,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
     tmp_path, cluster, monkeypatch
 ):
     seeds = '"initial_conditions.seed" = [{}, {}]'
+    one_seed = '"initial_conditions.seed" = [2]'
     first, second, alone, later = (tmp_path / n for n in ("first", "second", "alone", "later"))
     for folder in (first, second, alone, later):
         folder.mkdir()
@@ -161,7 +162,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
     assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
     assert pd.isna(table.loc["seed-3", "reused_from"])
     # The copy holds the bits that computing the run gives.
-    run_suite(write_suite(alone, axes=seeds.format(2, 4)), client=cluster, progress=False)
+    run_suite(write_suite(alone, axes=one_seed), client=cluster, progress=False)
     copied, computed = (f / "tiny" / "runs" / "seed-2" for f in (second, alone))
     computed = computed / "snapshots"
     snapshots = sorted(p.name for p in computed.glob("*.h5"))
@@ -179,13 +180,13 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
     assert again.loc["seed-2", "reused_from"] == table.loc["seed-2", "reused_from"]
     assert twins_of(load_suite(path).runs[0], [load_suite(first / "suite.toml")])
     # A longer run goes on from a copy of the shorter one, to the bits of a run made at once.
-    longer = reusing(write_suite(later, axes=seeds.format(1, 2), t_end=0.8), "../first/suite.toml")
+    longer = reusing(write_suite(later, axes=one_seed, t_end=0.8), "../first/suite.toml")
     table = run_suite(longer, client=cluster, progress=False).set_index("name")
     assert set(table["status"]) == {"resumed"}
     assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
     straight = tmp_path / "straight"
     straight.mkdir()
-    once = write_suite(straight, axes=seeds.format(2, 3), t_end=0.8)
+    once = write_suite(straight, axes=one_seed, t_end=0.8)
     run_suite(once, client=cluster, progress=False)
     with (
         h5py.File(later / "tiny" / "runs" / "seed-2" / "checkpoints" / "checkpoint.h5") as a,
@@ -199,7 +200,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
     assert not twins_of(load_suite(first / "suite.toml").runs[1], [load_suite(once)])
     # Nor is a run of another code version: its bits need not be this code's.
     monkeypatch.setattr(protodisk, "__version__", "0.0.0-other")
-    assert not twins_of(load_suite(longer).runs[1], [load_suite(once)])
+    assert not twins_of(load_suite(longer).runs[0], [load_suite(once)])
 
 
 @pytest.mark.parametrize(
