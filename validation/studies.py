@@ -504,6 +504,18 @@ def too_few_for_a_line(report: Report, values: np.ndarray, what: str) -> bool:
     return True
 
 
+def seed_scatter_fraction() -> float | None:
+    """The standard deviation of da/dt over the seeds suite's runs over the
+    magnitude of their mean (the run-to-run scatter of one seed), or None
+    until every run of that suite has finished."""
+    suite = load_suite(SUITES / f"{STUDIES['seeds'][0]}.toml", load_reused=False)
+    table = read_suite_table(suite.directory)
+    if table is None or not table["status"].isin(COMPLETE).all() or len(table) < 3:
+        return None
+    rates = table["migration_rate_au_per_yr"].to_numpy(dtype=float)
+    return float(rates.std(ddof=1) / abs(rates.mean()))
+
+
 def study_disk_mass(report: Report, runs: list[RunData]) -> None:
     for data in runs:
         hold_run(report, data, check_pull=True)
@@ -535,14 +547,32 @@ def study_disk_mass(report: Report, runs: list[RunData]) -> None:
         f"no disk, no torque: type-I da/dt ∝ Σ (Tanaka et al. 2002), so the line passes "
         f"through 0 within {PULL:g} bootstrap errors",
     )
-    residual = (rate - (line.slope * mass + line.intercept)) / error
-    report.number(
-        "largest |residual| from the line over the run's own error",
-        float(np.max(np.abs(residual))),
-        "",
-        "a run's bootstrap error leaves out the run-to-run scatter (one seed per "
-        "disk mass), so the line's own bootstrap errors above are the test of linearity",
-    )
+    on_line = line.slope * mass + line.intercept
+    scatter = seed_scatter_fraction()
+    if scatter is None:
+        report.number(
+            "largest |residual| from the line over the run's own error",
+            float(np.max(np.abs((rate - on_line) / error))),
+            "",
+            "a run's bootstrap error leaves out the run-to-run scatter (one seed per disk "
+            "mass); with the seeds suite finished, the check below takes it in",
+        )
+    else:
+        spread = np.hypot(error, scatter * np.abs(on_line))
+        worst = int(np.argmax(np.abs(rate - on_line) / spread))
+        report.check(
+            "largest |residual| from the line over the run's error and the seed scatter",
+            float((rate[worst] - on_line[worst]) / spread[worst]),
+            -PULL,
+            PULL,
+            "",
+            f"migration linear in M_D within the errors: one seed per disk mass, so each run "
+            f"scatters about the line by its bootstrap error and by the seed-to-seed scatter "
+            f"({scatter:.1%} of the rate: the standard deviation over the seeds suite's 5 seeds "
+            f"at 0.01 Msun), within {PULL:g} of their sum in quadrature; worst at "
+            f"M_D = {mass[worst]:g} Msun, where the planet ends at "
+            f"{runs[worst].summary['final_mass_mjup']:.3g} M_Jup",
+        )
     if np.isfinite(theory).sum() >= 2:
         slope_theory = fit_line(mass[np.isfinite(theory)], theory[np.isfinite(theory)]).slope
         report.check(
