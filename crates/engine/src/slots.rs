@@ -21,9 +21,10 @@ struct DistinctSlots<'a, T> {
     _column: PhantomData<&'a mut [T]>,
 }
 
-// SAFETY: `for_each_active` hands each slot to one closure call only (the
-// slots are checked to be distinct), so no element is reached from two
-// threads; the column itself is borrowed mutably for the whole update.
+// SAFETY: `for_each_active2` hands each slot to one closure call only (the
+// slots of an `ActiveSlots` are checked to be distinct when it is made), so
+// no element is reached from two threads; the column itself is borrowed
+// mutably for the whole update.
 unsafe impl<T: Send> Sync for DistinctSlots<'_, T> {}
 
 impl<'a, T> DistinctSlots<'a, T> {
@@ -58,7 +59,8 @@ impl ActiveSlots {
 
     /// Every slot of `count` particles.
     pub fn all(count: usize) -> ActiveSlots {
-        ActiveSlots((0..count as u32).collect())
+        let count = u32::try_from(count).expect("at most u32::MAX particles");
+        ActiveSlots((0..count).collect())
     }
 }
 
