@@ -228,8 +228,7 @@ def test_bad_suite_files_fail_before_any_run(tmp_path, axes, combine, message):
     ],
 )
 def test_a_suite_reusing_a_missing_or_bad_suite_fails_before_any_run(tmp_path, reused, message):
-    path = write_suite(tmp_path)
-    path.write_text(path.read_text().replace("combine", 'reuse = ["other.toml"]\ncombine'))
+    path = reusing(write_suite(tmp_path), "other.toml")
     if reused is not None:
         (tmp_path / "other.toml").write_text(
             SUITE.format(combine="grid", axes=reused).replace("tiny", "other")
