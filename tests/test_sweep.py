@@ -3,6 +3,8 @@
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -16,7 +18,10 @@ from distributed import Client, LocalCluster
 import protodisk
 from protodisk import Run, ic
 from protodisk.config import ConfigError
-from protodisk.sweep import load_suite, read_table, run_suite, twins_of
+from protodisk.reuse import remove_abandoned_copies, twins_of
+from protodisk.run_directory import RunDirectory
+from protodisk.suite import load_suite
+from protodisk.sweep import read_table, run_suite
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -147,6 +152,34 @@ def reusing(path: Path, other: str) -> Path:
     return path
 
 
+def left_by_a_killed_copy(temporary: Path) -> Path:
+    """A copy into a run directory as a process killed while making it leaves it:
+    some files, and its lock file, whose OS lock ended with the process."""
+    script = (
+        "import os, signal, sys\n"
+        "from protodisk.run_directory import RunDirectory\n"
+        "RunDirectory(sys.argv[1]).acquire()\n"
+        "os.makedirs(os.path.join(sys.argv[1], 'snapshots'))\n"
+        "open(os.path.join(sys.argv[1], 'snapshots', 'snapshot_00000.h5'), 'wb').write(b'x')\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    killed = subprocess.run([sys.executable, "-c", script, str(temporary)], check=False)
+    assert killed.returncode == -signal.SIGKILL and (temporary / "snapshots").is_dir()
+    return temporary
+
+
+def test_only_the_copies_no_process_is_making_are_removed(tmp_path):
+    runs = load_suite(write_suite(tmp_path)).runs
+    folder = runs[0].run_dir.parent
+    abandoned = left_by_a_killed_copy(folder / f".{runs[0].name}.copying-0badc0de")
+    under_way = RunDirectory(folder / f".{runs[0].name}.copying-12345678")
+    another_runs = left_by_a_killed_copy(folder / f".{runs[1].name}.copying-0badc0de")
+    with under_way.lock():  # as the process making it holds it
+        assert remove_abandoned_copies(runs[0]) == [abandoned]
+        assert not abandoned.exists() and under_way.path.is_dir() and another_runs.is_dir()
+    assert remove_abandoned_copies(runs[0]) == [under_way.path]
+
+
 def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
     tmp_path, cluster, monkeypatch
 ):
@@ -157,6 +190,7 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
         folder.mkdir()
     run_suite(write_suite(first, axes=seeds.format(1, 2)), client=cluster, progress=False)
     path = reusing(write_suite(second, axes=seeds.format(2, 3)), "../first/suite.toml")
+    abandoned = left_by_a_killed_copy(second / "tiny" / "runs" / ".seed-3.copying-0badc0de")
     table = run_suite(path, client=cluster, progress=False).set_index("name")
     assert table.loc["seed-2", "status"] == "reused" and table.loc["seed-3", "status"] == "started"
     assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
@@ -172,8 +206,8 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
             for family in ("PartType0", "PartType5"):
                 for field in a[family]:
                     assert np.array_equal(a[family][field][()], b[family][field][()]), field
-    assert not (copied / ".lock").exists()  # the source's holder stays the source's
-    assert not list(second.rglob("*.copying-*"))
+    assert RunDirectory(copied).holder() == {}  # the source's holder stays the source's
+    assert not abandoned.exists() and not list(second.rglob("*.copying-*"))
     # The copy is the suite's own run from now on.
     again = run_suite(path, client=cluster, progress=False).set_index("name")
     assert set(again["status"]) == {"skipped"}

@@ -10,7 +10,8 @@ from distributed import Client, LocalCluster
 
 from protodisk.cli import main
 from protodisk.run import start_or_resume
-from protodisk.sweep import load_suite, read_table, run_suite, task_key
+from protodisk.suite import load_suite
+from protodisk.sweep import read_table, run_suite, task_key
 
 #: Tiny runs: 100 gas particles, two base steps, three snapshots (the fewest the
 #: analysis takes). An explicit planet softening keeps a 1e150 M_Jup planet from

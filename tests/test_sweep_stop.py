@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from protodisk import Run, ic
-from protodisk.sweep import load_suite
+from protodisk.suite import load_suite
 
 BASE = """
 t_end_years = 10.0

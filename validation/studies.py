@@ -39,7 +39,8 @@ from protodisk.analysis.report import analyze_run
 from protodisk.analysis.torque import dadt_torque, planet_torques
 from protodisk.config import RunFile
 from protodisk.snapshot import Snapshot
-from protodisk.sweep import COMPLETE, SuiteRun, load_suite, run_suite
+from protodisk.suite import SuiteRun, load_suite
+from protodisk.sweep import COMPLETE, run_suite
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"

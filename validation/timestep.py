@@ -32,7 +32,7 @@ from matplotlib.ticker import MaxNLocator
 from protodisk import Snapshot, ic
 from protodisk.config import SimulationConfig
 from protodisk.simulation import TIMESTEP_CRITERIA, Simulation
-from protodisk.sweep import Suite, load_suite, run_is_complete
+from protodisk.suite import Suite, load_suite, run_is_complete
 
 #: The suite files of the full studies.
 SUITES = Path(__file__).resolve().parent.parent / "examples" / "suites"

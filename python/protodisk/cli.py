@@ -425,6 +425,7 @@ def _analyze(args: argparse.Namespace) -> None:
 def _sweep(args: argparse.Namespace) -> int | None:
     from protodisk import sweep
     from protodisk.errors import RunFailedError, UsageError
+    from protodisk.suite import load_suite
 
     if args.report and args.retry_failed:
         raise UsageError("--report and --retry-failed: choose one (--report computes nothing)")
@@ -432,7 +433,7 @@ def _sweep(args: argparse.Namespace) -> int | None:
         if value is not None and value < 1:
             raise UsageError(f"{option} {value}: expected a whole number >= 1")
     # A report reads this suite's runs only: the suites it reuses need not be there.
-    suite = sweep.load_suite(args.suite, load_reused=not args.report)
+    suite = load_suite(args.suite, load_reused=not args.report)
     if args.report:
         table = sweep.read_table(suite)
         if table["status"].eq(sweep.NOT_RUN).all():

@@ -293,17 +293,23 @@ class RunDirectory:
         self.log_event(f"checkpoint {path.name} unreadable ({why}); renamed to {target.name}")
         return target
 
-    def newest_checkpoint_time(self) -> float | None:
-        """Simulated time (years) of the newest readable checkpoint, None without one."""
+    def newest_checkpoint_attributes(self, *names: str) -> dict | None:
+        """The attributes ``names`` of the newest readable checkpoint that holds
+        them all, None without one."""
         import h5py
 
         for path in self.checkpoint_candidates():
             try:
                 with h5py.File(path, "r") as f:
-                    return float(f.attrs["time_years"])
+                    return {name: f.attrs[name] for name in names}
             except Exception:  # noqa: BLE001 - h5py reports damage as many types
                 continue
         return None
+
+    def newest_checkpoint_time(self) -> float | None:
+        """Simulated time (years) of the newest readable checkpoint, None without one."""
+        found = self.newest_checkpoint_attributes("time_years")
+        return None if found is None else float(found["time_years"])
 
     def is_finished(self) -> bool:
         """True when the run reached the end time it was last given."""

@@ -1,37 +1,23 @@
-"""Parameter suites on Dask: many runs of one base run file over axes of its fields.
+"""Parameter suites on Dask: the runs of a suite file (``protodisk.suite``).
 
-A suite file (TOML) names a base run file, the axes and how they combine::
-
-    name = "planet_mass"
-    base = "standard_migration.toml"     # relative to the suite file
-    combine = "grid"                     # or "zip"
-    directory = "suite_planet_mass"      # relative to the suite file
-
-    [axes]
-    "planets[0].mass_mjup" = [0.25, 0.5, 1.0, 2.0]
-    "initial_conditions.seed" = { start = 1, stop = 3, num = 3 }
-
-Every run gets its own run directory (DIRECTORY/runs/NAME, the name derived
-from its parameters) with checkpoints. Runs go to a Dask cluster: a
-LocalCluster sized to the machine by default, or any scheduler by address
-(dask-jobqueue for Slurm, PBS or HTCondor: docs/suites.md). Runs are started
-or resumed through ``run.start_or_resume`` (never discarding a run
-already there); a run already complete is skipped; a run with no directory yet
-that a suite named by ``reuse = [...]`` has already finished from the same run
-file is copied from there (status "reused"), or continued from a copy of one
-that ended earlier; a run whose worker dies is
-retried by Dask and resumes from its newest readable checkpoint. A run that
-fails is recorded (status "failed", the error, the last time reached) in
-DIRECTORY/status/NAME.json and the others go on. The table of every run, with
-its status, is written to DIRECTORY/table.parquet and table.csv, with figures
-of each rate against each axis and a map of the classification (of the runs
-that completed); every file whole or not at all.
+Runs go to a Dask cluster: a LocalCluster sized to the machine by default, or
+any scheduler by address (dask-jobqueue for Slurm, PBS or HTCondor:
+docs/suites.md). Runs are started or resumed through ``run.start_or_resume``
+(never discarding a run already there); a run already complete is skipped; a
+run with no directory yet that a suite named by ``reuse = [...]`` has already
+finished from the same run file is copied from there (status "reused"), or
+continued from a copy of one that ended earlier (``protodisk.reuse``); a run
+whose worker dies is retried by Dask and resumes from its newest readable
+checkpoint. A run that fails is recorded (status "failed", the error, the
+last time reached) in DIRECTORY/status/NAME.json and the others go on. The
+table of every run, with its status, is written to DIRECTORY/table.parquet
+and table.csv, with figures of each rate against each axis and a map of the
+classification (of the runs that completed); every file whole or not at all.
 """
 
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import logging
 import math
@@ -39,203 +25,18 @@ import re
 import sys
 import time
 import uuid
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from protodisk.config import ConfigError, RunFile, closest_hint, describe, fields_at, load_toml
+from protodisk.config import RunFile
 from protodisk.errors import StoppedError
+from protodisk.reuse import copied_from, copy_run, remove_abandoned_copies, twins_of
+from protodisk.suite import Suite, SuiteRun, already_done, load_suite, run_is_complete
 
 log = logging.getLogger(__name__)
-
-
-class Range(BaseModel):
-    """Evenly spaced values from ``start`` to ``stop`` inclusive."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    start: int | float
-    stop: int | float
-    num: int = Field(ge=1, description="number of values")
-    log: bool = Field(False, description="logarithmic spacing")
-
-    def values(self) -> list[float] | list[int]:
-        """The values; whole numbers (ints) when start and stop are integers and the
-        linear spacing is whole (a range of seeds or particle counts)."""
-        if self.log:
-            if self.start <= 0 or self.stop <= 0:
-                raise ValueError("a logarithmic range needs start and stop > 0")
-            return [float(v) for v in np.geomspace(self.start, self.stop, self.num)]
-        values = np.linspace(self.start, self.stop, self.num)
-        integral = isinstance(self.start, int) and isinstance(self.stop, int)
-        if integral and np.all(values == np.round(values)):
-            return [int(v) for v in np.round(values)]
-        return [float(v) for v in values]
-
-
-class SuiteFile(BaseModel):
-    """A suite: a base run file and the axes that vary it."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str = Field(min_length=1)
-    base: str = Field(min_length=1, description="base run file, relative to the suite file")
-    combine: Literal["grid", "zip"] = "grid"
-    directory: str | None = Field(None, description="suite directory; default the suite's name")
-    axes: dict[str, list[Any] | Range] = Field(min_length=1)
-    threads_per_run: int = Field(1, ge=1)
-    reuse: list[str] = Field(
-        [],
-        description=(
-            "suite files (relative to this one) whose finished runs are copied, not run "
-            "again, where one was made from the same run file"
-        ),
-    )
-
-    @field_validator("axes")
-    @classmethod
-    def _axes_have_values(cls, axes: dict[str, list[Any] | Range]) -> dict[str, list[Any] | Range]:
-        for path, values in axes.items():
-            if isinstance(values, list) and not values:
-                raise ValueError(f"axis {path!r} is empty (expected at least one value)")
-        return axes
-
-
-_STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
-
-
-def parse_path(path: str) -> list[str | int]:
-    """``planets[0].mass_mjup`` → ``["planets", 0, "mass_mjup"]``."""
-    steps: list[str | int] = []
-    for part in path.split("."):
-        match = _STEP.match(part)
-        if match is None:
-            raise ValueError(f"axis {path!r}: {part!r} is not a field name (or name[index])")
-        steps.append(match.group(1))
-        if match.group(2) is not None:
-            steps.append(int(match.group(2)))
-    return steps
-
-
-def _check_path(path: str) -> None:
-    """Fails unless the path names a field of a run file."""
-    steps = parse_path(path)
-    for position, step in enumerate(steps):
-        if isinstance(step, int):
-            continue
-        valid = fields_at(RunFile, tuple(steps[: position + 1]))
-        if step not in valid:
-            raise ValueError(f"axis {path!r}: unknown field {step!r}{closest_hint(step, valid)}")
-
-
-def _set(data: dict, steps: list[str | int], value: Any, path: str) -> None:
-    node: Any = data
-    for position, step in enumerate(steps[:-1]):
-        following = steps[position + 1]
-        if isinstance(step, int):
-            if step >= len(node):
-                raise ValueError(f"axis {path!r}: index {step} beyond the {len(node)} entries")
-            node = node[step]
-        else:
-            node = node.setdefault(step, [] if isinstance(following, int) else {})
-    last = steps[-1]
-    if isinstance(last, int):
-        if last >= len(node):
-            raise ValueError(f"axis {path!r}: index {last} beyond the {len(node)} entries")
-    node[last] = value
-
-
-def _label(value: Any) -> str:
-    text = f"{value:g}" if isinstance(value, float) else str(value)
-    return re.sub(r"[^A-Za-z0-9.+-]", "_", text)
-
-
-@dataclass(frozen=True)
-class SuiteRun:
-    """One run of a suite: its name, parameters, run file and directory."""
-
-    name: str
-    parameters: dict[str, Any]
-    run: RunFile
-    run_dir: Path
-
-
-@dataclass(frozen=True)
-class Suite:
-    """A loaded, validated suite."""
-
-    spec: SuiteFile
-    path: Path
-    directory: Path
-    runs: list[SuiteRun]
-    #: The suites (``spec.reuse``) whose finished runs this one copies (``reuse_twins``).
-    reused_suites: list[Suite]
-
-    @property
-    def axes(self) -> list[str]:
-        return list(self.spec.axes)
-
-
-def load_suite(path: str | Path, load_reused: bool = True) -> Suite:
-    """Reads a suite file and expands and validates every run, and those of the
-    suites it reuses (``load_reused``; their own ``reuse`` not read); errors
-    name the problem."""
-    path = Path(path)
-    spec = load_toml(path, SuiteFile, "suite file")
-    base_path = (path.parent / spec.base).resolve()
-    base = RunFile.load(base_path)
-    columns = {}
-    for axis, values in spec.axes.items():
-        try:
-            _check_path(axis)
-            columns[axis] = values.values() if isinstance(values, Range) else list(values)
-        except ValueError as error:
-            raise ConfigError(f"{path}: {error}") from None
-    if spec.combine == "zip":
-        lengths = {axis: len(v) for axis, v in columns.items()}
-        if len(set(lengths.values())) > 1:
-            raise ConfigError(f"{path}: combine = 'zip' needs axes of equal lengths, got {lengths}")
-        combos = list(zip(*columns.values(), strict=True))
-    else:
-        combos = list(itertools.product(*columns.values()))
-    directory = (path.parent / (spec.directory or spec.name)).resolve()
-    leaves = [parse_path(a)[-1] for a in columns]
-    short = len(set(leaves)) == len(leaves)
-    runs = []
-    for combo in combos:
-        parameters = dict(zip(columns, combo, strict=True))
-        name = "_".join(
-            f"{leaf if short else re.sub(r'[^A-Za-z0-9]', '', axis)}-{_label(v)}"
-            for leaf, axis, v in zip(leaves, columns, combo, strict=True)
-        )
-        data = base.model_dump(mode="json")
-        for axis, value in parameters.items():
-            try:
-                _set(data, parse_path(axis), value, axis)
-            except ValueError as error:
-                raise ConfigError(f"{path}: {error}") from None
-        run_dir = directory / "runs" / name
-        data["output"]["run_dir"] = str(run_dir)
-        try:
-            run = RunFile.model_validate(data)
-        except ValidationError as error:
-            raise ConfigError(f"{path}: run {name}: {describe(error, RunFile)}") from None
-        runs.append(SuiteRun(name, parameters, run, run_dir))
-    names = [r.name for r in runs]
-    if len(set(names)) != len(names):
-        raise ConfigError(f"{path}: axes give repeated runs: {sorted(names)}")
-    reused = []
-    for other in (path.parent / name for name in spec.reuse if load_reused):
-        if not other.is_file():
-            raise ConfigError(f"{path}: reuse: {other.resolve()}: no such suite file")
-        if other.resolve() == path.resolve():
-            raise ConfigError(f"{path}: reuse: {other} is this suite itself")
-        reused.append(load_suite(other, load_reused=False))
-    return Suite(spec, path, directory, runs, reused)
 
 
 #: What happened to a run, in the table's ``status`` column and its status record.
@@ -249,36 +50,6 @@ NOT_RUN = "not run"  # no record yet (only in tables read back before a run was 
 STATUSES = (STARTED, RESUMED, SKIPPED, REUSED, FAILED, STOPPED, NOT_RUN)
 #: Statuses of a run that reached its end time and was analysed.
 COMPLETE = (STARTED, RESUMED, SKIPPED, REUSED)
-
-
-def run_is_complete(run_dir: Path, t_end_years: float | None = None) -> bool:
-    """True when the run reached its end time (``t_end_years``, or the one it
-    was last given) and was analysed (analysis/summary.json)."""
-    from protodisk.run_directory import RunDirectory
-
-    directory = RunDirectory(run_dir)
-    if not (directory.is_finished() and (Path(run_dir) / "analysis" / "summary.json").is_file()):
-        return False
-    if t_end_years is None:
-        return True
-    reached = directory.newest_checkpoint_time()
-    return reached is not None and reached >= t_end_years - 1e-9
-
-
-def _already_done(run: RunFile, run_dir: Path) -> bool:
-    """Finished to this run file's end time, analysed, and made from this run file
-    (physics, numerics, initial conditions): nothing to compute or to lock."""
-    from protodisk.errors import RunDirectoryError
-    from protodisk.run_directory import RunDirectory, changed_fields
-
-    if not run_is_complete(run_dir, run.t_end_years):
-        return False
-    try:
-        origin = RunDirectory(run_dir).read_record().get("origin") or {}
-    except RunDirectoryError:
-        return False
-    before = origin.get("run_file")
-    return before is not None and not changed_fields(before, run.model_dump(mode="json"))
 
 
 def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> dict:
@@ -309,7 +80,7 @@ def execute_run(run_json: str, threads: int, stop_name: str | None = None) -> di
     stopped_at = None  # where a stopped run's checkpoint is, simulated years
     try:
         with stop_signals(stop), heed_suite_stop(stop_name, stop):
-            if _already_done(run, run_dir):
+            if already_done(run, run_dir):
                 status = SKIPPED
             elif stop.is_set():
                 status = STOPPED
@@ -507,108 +278,6 @@ def run_suite(
     return table
 
 
-def _same_code(run_dir: Path) -> bool:
-    """True when the newest checkpoint of ``run_dir`` was written by this code
-    version and checkpoint format (its bits are this code's)."""
-    import h5py
-
-    from protodisk import __version__
-    from protodisk.run_directory import RunDirectory
-    from protodisk.simulation import CHECKPOINT_FORMAT
-
-    for path in RunDirectory(run_dir).checkpoint_candidates():
-        try:
-            with h5py.File(path, "r") as f:
-                found = (f.attrs.get("code_version"), f.attrs.get("format"))
-        except Exception:  # noqa: BLE001 - h5py reports damage as many types
-            continue
-        return found[0] == __version__ and found[1] == CHECKPOINT_FORMAT
-    return False
-
-
-def _is_twin(run: SuiteRun, other: SuiteRun) -> bool:
-    """True when ``other`` finished from ``run``'s run file (directory and
-    end time aside), at most at ``run``'s end, not extended past it since, and
-    by this code."""
-    from protodisk.run_directory import changed_fields
-
-    end = other.run.t_end_years
-    if end > run.run.t_end_years:
-        return False
-    if changed_fields(other.run.model_dump(mode="json"), run.run.model_dump(mode="json")):
-        return False
-    if not (other.run_dir.is_dir() and _already_done(other.run, other.run_dir)):
-        return False
-    reached = _newest_checkpoint_time(other.run_dir)
-    # Not a twin once extended (protodisk resume --t-end-years) past its end's base step.
-    if reached is None or reached >= end + other.run.numerics.base_step_years:
-        return False
-    return _same_code(other.run_dir)
-
-
-def twins_of(run: SuiteRun, others: list[Suite]) -> list[SuiteRun]:
-    """The finished runs of ``others`` made from the same run file as ``run``
-    (its directory aside) by this code: those that ended at ``run``'s end time
-    first, then the others by their end times, latest first. The engine gives
-    the same bits for the same inputs and seed whatever the threads, and a run
-    continued from its checkpoint the bits of one never stopped, so a copy of
-    one is ``run``, or ``run`` up to that one's end."""
-    found = [o for suite in others for o in suite.runs if _is_twin(run, o)]
-    return sorted(found, key=lambda o: -o.run.t_end_years)
-
-
-def copied_from(run_dir: Path) -> str | None:
-    """The run directory that ``run_dir`` was copied from (``copy_run``), else None."""
-    from protodisk.errors import RunDirectoryError
-    from protodisk.run_directory import RunDirectory
-
-    try:
-        return (RunDirectory(run_dir).read_record().get("origin") or {}).get("copied_from")
-    except RunDirectoryError:
-        return None
-
-
-def copy_run(twin: SuiteRun, run: SuiteRun) -> bool:
-    """Copies the twin's run directory to ``run``'s (which must not exist) while
-    holding the twin's lock, the twin checked again under it: whole or not at
-    all (copied to a temporary beside it, fsynced, renamed), the lock file left
-    out, the source named in the copy's run.json (``origin.copied_from``).
-    Returns False, having changed nothing, when the twin is held by another
-    process, is no longer a twin, or cannot be read or copied."""
-    import os
-    import shutil
-
-    from protodisk.atomic import fsync_directory
-    from protodisk.errors import RunDirectoryError
-    from protodisk.run_directory import RunDirectory
-
-    source, target = twin.run_dir, run.run_dir
-    temporary = target.parent / f".{target.name}.copying-{uuid.uuid4().hex[:8]}"
-    try:
-        with RunDirectory(source).lock():
-            if not _is_twin(run, twin):
-                return False
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copytree(source, temporary, ignore=shutil.ignore_patterns(".lock"))
-            copy = RunDirectory(temporary)
-            record = copy.read_record()
-            record["origin"] = {**(record.get("origin") or {}), "copied_from": str(source)}
-            copy.write_record(record)
-            for folder, _, files in os.walk(temporary):
-                for name in files:
-                    with open(Path(folder) / name, "rb") as handle:
-                        os.fsync(handle.fileno())
-                fsync_directory(Path(folder))
-            os.rename(temporary, target)  # fails, changing nothing, if target is there now
-            fsync_directory(target.parent)
-            return True
-    except (OSError, RunDirectoryError) as error:  # a locked twin raises RunLockedError
-        log.warning("%s: not copied from %s: %s", run.name, source, error)
-        return False
-    finally:
-        shutil.rmtree(temporary, ignore_errors=True)
-
-
 def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[str, dict]:
     """Copies each chosen run that has no directory yet from its first twin
     that can be copied (``twins_of``) among the runs of the suites the suite
@@ -616,9 +285,11 @@ def reuse_twins(suite: Suite, chosen: list[SuiteRun], progress: bool) -> dict[st
     ended at the run's end time, else "stopped" at the twin's end, for the
     pass to continue it. Returns the rows of the reused runs. A run with a
     directory of its own, or with no twin that can be copied, is left to be
-    run."""
+    run. Copies into a chosen run that a killed pass left unfinished are
+    removed first (``remove_abandoned_copies``)."""
     rows: dict[str, dict] = {}
     for r in chosen:
+        remove_abandoned_copies(r)
         if r.run_dir.exists():
             continue
         started = time.monotonic()
