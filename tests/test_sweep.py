@@ -19,7 +19,6 @@ import protodisk
 from protodisk import Run, ic
 from protodisk.config import ConfigError
 from protodisk.reuse import remove_abandoned_copies, twins_of
-from protodisk.run_directory import RunDirectory
 from protodisk.suite import load_suite
 from protodisk.sweep import read_table, run_suite
 
@@ -152,32 +151,49 @@ def reusing(path: Path, other: str) -> Path:
     return path
 
 
-def left_by_a_killed_copy(temporary: Path) -> Path:
-    """A copy into a run directory as a process killed while making it leaves it:
-    some files, and its lock file, whose OS lock ended with the process."""
-    script = (
-        "import os, signal, sys\n"
-        "from protodisk.run_directory import RunDirectory\n"
-        "RunDirectory(sys.argv[1]).acquire()\n"
-        "os.makedirs(os.path.join(sys.argv[1], 'snapshots'))\n"
-        "open(os.path.join(sys.argv[1], 'snapshots', 'snapshot_00000.h5'), 'wb').write(b'x')\n"
-        "os.kill(os.getpid(), signal.SIGKILL)\n"
-    )
-    killed = subprocess.run([sys.executable, "-c", script, str(temporary)], check=False)
-    assert killed.returncode == -signal.SIGKILL and (temporary / "snapshots").is_dir()
-    return temporary
+#: A pass's copy of a run, killed mid-way: copy_run stopped as it syncs the copied files.
+COPIER = """
+import sys, time
+from protodisk import reuse
+from protodisk.suite import load_suite
+
+def wait(folder):
+    print("copied", flush=True)
+    time.sleep(600)
+
+reuse.fsync_directory = wait
+twin, run = (load_suite(path).runs[0] for path in sys.argv[1:])
+reuse.copy_run(twin, run)
+"""
 
 
-def test_only_the_copies_no_process_is_making_are_removed(tmp_path):
-    runs = load_suite(write_suite(tmp_path)).runs
-    folder = runs[0].run_dir.parent
-    abandoned = left_by_a_killed_copy(folder / f".{runs[0].name}.copying-0badc0de")
-    under_way = RunDirectory(folder / f".{runs[0].name}.copying-12345678")
-    another_runs = left_by_a_killed_copy(folder / f".{runs[1].name}.copying-0badc0de")
-    with under_way.lock():  # as the process making it holds it
-        assert remove_abandoned_copies(runs[0]) == [abandoned]
-        assert not abandoned.exists() and under_way.path.is_dir() and another_runs.is_dir()
-    assert remove_abandoned_copies(runs[0]) == [under_way.path]
+def test_a_copy_killed_mid_way_is_removed_by_the_next_pass_and_one_under_way_is_not(
+    tmp_path, cluster
+):
+    one_seed = '"initial_conditions.seed" = [1]'
+    first, second = tmp_path / "first", tmp_path / "second"
+    for folder in (first, second):
+        folder.mkdir()
+    twin_suite = write_suite(first, axes=one_seed)
+    run_suite(twin_suite, client=cluster, progress=False)
+    path = reusing(write_suite(second, axes=one_seed), "../first/suite.toml")
+    run = load_suite(path).runs[0]
+    command = [sys.executable, "-c", COPIER, str(twin_suite), str(path)]
+    copier = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    try:
+        assert copier.stdout.readline() == "copied\n"
+        (under_way,) = run.run_dir.parent.glob(".seed-1.copying-*")
+        assert remove_abandoned_copies(run) == [] and (under_way / "run.json").is_file()
+    finally:
+        copier.kill()
+        copier.wait()
+    not_copies = [run.run_dir.parent / f".seed-1.copying-{tag}" for tag in ("mine", "0123456789")]
+    for folder in not_copies:
+        folder.mkdir()
+    table = run_suite(path, client=cluster, progress=False).set_index("name")
+    assert table.loc["seed-1", "status"] == "reused"
+    assert not under_way.exists() and all(folder.is_dir() for folder in not_copies)
+    assert not (run.run_dir / ".lock").exists()
 
 
 def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
@@ -190,7 +206,6 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
         folder.mkdir()
     run_suite(write_suite(first, axes=seeds.format(1, 2)), client=cluster, progress=False)
     path = reusing(write_suite(second, axes=seeds.format(2, 3)), "../first/suite.toml")
-    abandoned = left_by_a_killed_copy(second / "tiny" / "runs" / ".seed-3.copying-0badc0de")
     table = run_suite(path, client=cluster, progress=False).set_index("name")
     assert table.loc["seed-2", "status"] == "reused" and table.loc["seed-3", "status"] == "started"
     assert table.loc["seed-2", "reused_from"] == str((first / "tiny" / "runs" / "seed-2").resolve())
@@ -206,8 +221,8 @@ def test_a_suite_copies_the_runs_another_suite_finished_from_the_same_run_file(
             for family in ("PartType0", "PartType5"):
                 for field in a[family]:
                     assert np.array_equal(a[family][field][()], b[family][field][()]), field
-    assert RunDirectory(copied).holder() == {}  # the source's holder stays the source's
-    assert not abandoned.exists() and not list(second.rglob("*.copying-*"))
+    assert not (copied / ".lock").exists()  # the source's holder stays the source's
+    assert not list(second.rglob("*.copying-*"))
     # The copy is the suite's own run from now on.
     again = run_suite(path, client=cluster, progress=False).set_index("name")
     assert set(again["status"]) == {"skipped"}

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import shutil
 import uuid
 from pathlib import Path
 
 from protodisk.atomic import fsync_directory
-from protodisk.errors import RunDirectoryError, RunLockedError
+from protodisk.errors import RunDirectoryError
 from protodisk.run_directory import RunDirectory, changed_fields
 from protodisk.suite import Suite, SuiteRun, already_done
 
@@ -77,22 +78,22 @@ def copied_from(run_dir: Path) -> str | None:
 def copy_run(twin: SuiteRun, run: SuiteRun) -> bool:
     """Copies the twin's run directory to ``run``'s (which must not exist) while
     holding the twin's lock, the twin checked again under it: whole or not at
-    all (copied to a temporary beside it that holds its own lock, fsynced,
-    renamed), the twin's lock file left out, the source named in the copy's
-    run.json (``origin.copied_from``). Returns False, having changed nothing,
-    when the twin is held by another process, is no longer a twin, or cannot
-    be read or copied."""
+    all (copied to a temporary beside it, ``.NAME.copying-XXXXXXXX``, that
+    holds its own lock while it is made; fsynced, renamed), no lock file
+    carried into the copy, the source named in the copy's run.json
+    (``origin.copied_from``). Returns False, having changed nothing, when the
+    twin is held by another process, is no longer a twin, or cannot be read
+    or copied."""
     source, target = twin.run_dir, run.run_dir
-    temporary = target.parent / f"{_COPYING_PREFIX.format(name=target.name)}{uuid.uuid4().hex[:8]}"
+    temporary = target.parent / f".{target.name}{_COPYING}{uuid.uuid4().hex[:8]}"
     try:
-        # The temporary's lock tells remove_abandoned_copies that it is being made.
-        with RunDirectory(source).lock(), RunDirectory(temporary).lock():
+        # The temporary's lock names this process: remove_abandoned_copies leaves it alone.
+        with RunDirectory(source).lock(), RunDirectory(temporary).lock() as copy:
             if not _is_twin(run, twin):
                 return False
             shutil.copytree(
                 source, temporary, ignore=shutil.ignore_patterns(".lock"), dirs_exist_ok=True
             )
-            copy = RunDirectory(temporary)
             record = copy.read_record()
             record["origin"] = {**(record.get("origin") or {}), "copied_from": str(source)}
             copy.write_record(record)
@@ -103,6 +104,10 @@ def copy_run(twin: SuiteRun, run: SuiteRun) -> bool:
                 fsync_directory(Path(folder))
             os.rename(temporary, target)  # fails, changing nothing, if target is there now
             fsync_directory(target.parent)
+            try:
+                (target / ".lock").unlink()  # still held: no process can take it meanwhile
+            except OSError as error:
+                log.warning("%s: copied, its lock file left in place: %s", run.name, error)
             return True
     except (OSError, RunDirectoryError) as error:  # a locked twin raises RunLockedError
         log.warning("%s: not copied from %s: %s", run.name, source, error)
@@ -111,28 +116,33 @@ def copy_run(twin: SuiteRun, run: SuiteRun) -> bool:
         shutil.rmtree(temporary, ignore_errors=True)
 
 
-#: The name of a copy into run directory NAME while it is being made (then a random tag).
-_COPYING_PREFIX = ".{name}.copying-"
+#: Between a run directory's name and the random tag of a copy into it under way.
+_COPYING = ".copying-"
+_TAG = re.compile(r"[0-9a-f]{8}")
 
 
 def remove_abandoned_copies(run: SuiteRun) -> list[Path]:
-    """Removes the unfinished copies into ``run``'s directory that no process
-    is making any more (``copy_run`` killed mid-way leaves one: hidden, never
-    taken for a run, but as large as the run), and returns them. A copy that
-    another process is making holds its lock and is left alone."""
+    """Removes the unfinished copies into ``run``'s directory whose copier
+    (``copy_run``) was a process of this host that was killed: hidden
+    folders, never taken for a run, but as large as the run. Returns them.
+    A copy whose copier still runs, or ran on another host (where file locks
+    may not reach across hosts), or any folder not named as ``copy_run``
+    names its copies, is left alone."""
     removed = []
-    pattern = f"{_COPYING_PREFIX.format(name=run.run_dir.name)}*"
-    for temporary in sorted(run.run_dir.parent.glob(pattern)):
-        try:
-            with RunDirectory(temporary).lock():
-                shutil.rmtree(temporary)
-        except RunLockedError:
+    prefix = f".{run.run_dir.name}{_COPYING}"
+    for temporary in sorted(run.run_dir.parent.glob(f"{prefix}*")):
+        tagged = _TAG.fullmatch(temporary.name.removeprefix(prefix))
+        if not (tagged and temporary.is_dir() and RunDirectory(temporary).holder_ended()):
             continue
+        try:
+            shutil.rmtree(temporary)
         except OSError as error:
-            log.warning("%s: left %s, a copy left unfinished: %s", run.name, temporary, error)
+            log.warning(
+                "%s: could not remove %s, a copy left unfinished: %s", run.name, temporary, error
+            )
             continue
         log.warning(
-            "%s: removed %s, a copy left unfinished by a process that ended", run.name, temporary
+            "%s: removed %s, a copy left unfinished by a killed process", run.name, temporary
         )
         removed.append(temporary)
     return removed

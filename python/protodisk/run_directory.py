@@ -57,6 +57,13 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
+def _holder_ended(holder: dict) -> bool:
+    """True when a lock's recorded holder is a process of this host that no
+    longer runs (an orderly release leaves no holder: a crash left this one)."""
+    pid = holder.get("pid")
+    return bool(pid) and holder.get("host") == socket.gethostname() and not _process_alive(int(pid))
+
+
 class RunDirectory:
     """The files of one run, and its lock.
 
@@ -133,6 +140,11 @@ class RunDirectory:
         except (OSError, ValueError):
             return {}
 
+    def holder_ended(self) -> bool:
+        """True when the lock was last held by a process of this host that no
+        longer runs and did not give it back (it was killed)."""
+        return _holder_ended(self.holder())
+
     @contextlib.contextmanager
     def lock(self) -> Iterator[RunDirectory]:
         """Holds the run's lock for the block (re-entrant for this object)."""
@@ -149,13 +161,12 @@ class RunDirectory:
             return
         handle = self._locked_handle()
         previous = self.holder()
-        if previous.get("pid") and previous.get("host") == socket.gethostname():
-            if not _process_alive(int(previous["pid"])):
-                log.warning(
-                    "%s: stale lock of pid %s (no longer running) taken over",
-                    self.path,
-                    previous["pid"],
-                )
+        if _holder_ended(previous):
+            log.warning(
+                "%s: stale lock of pid %s (no longer running) taken over",
+                self.path,
+                previous["pid"],
+            )
         record = {
             "host": socket.gethostname(),
             "pid": os.getpid(),
@@ -212,7 +223,7 @@ class RunDirectory:
             same_host = holder.get("host") == socket.gethostname()
             if same_host and holder.get("pid") == os.getpid():
                 who += " (this process: close the other Run of this run directory first)"
-            elif same_host and not _process_alive(int(holder.get("pid", 0) or 0)):
+            elif _holder_ended(holder):
                 who += " (not running: the lock is stale, left on a file system without locks?)"
         return (
             f"{self.path}: the run is in use by {who}; wait for it to end, or stop it "
