@@ -605,14 +605,27 @@ def study_planet_mass(report: Report, runs: list[RunData]) -> None:
             "planet": [d.run.planets[0].mass_mjup for d in runs],
             "migration": [d.summary["migration_rate_au_per_yr"] for d in runs],
             "accretion": [d.summary["accretion_rate_msun_per_yr"] for d in runs],
+            "theory": [linear_theory(d) for d in runs],
+            "thermal_masses": [thermal_masses(d) for d in runs],
         }
     )
-    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    figure, (left, middle, right) = plt.subplots(1, 3, figsize=(15, 4))
     for disk, group in frame.groupby("disk"):
-        means = group.groupby("planet")[["migration", "accretion"]].mean()
+        means = group.groupby("planet")[["migration", "accretion", "theory", "thermal_masses"]]
+        means = means.mean()
         planet = means.index.to_numpy(dtype=float)
         left.plot(planet, means["migration"], "o-", label=f"M_D = {disk:g}")
+        middle.plot(planet, means["migration"] / means["theory"], "o-", label=f"M_D = {disk:g}")
         right.plot(planet, means["accretion"], "o-", label=f"M_D = {disk:g}")
+        for mass, row in means.iterrows():
+            report.number(
+                f"M_D = {disk:g}, M_p = {mass:g} M_Jup: da/dt over linear theory",
+                row["migration"] / row["theory"],
+                "",
+                f"mean over seeds, {row['migration']:.3g} against {row['theory']:.3g} AU/yr "
+                f"(Tanaka et al. 2002 eq. 70, SPEC §8.9); q/h³ = {row['thermal_masses']:.2g} "
+                "(linear theory needs q/h³ ≪ 1; a gap slows the planet)",
+            )
         if too_few_for_a_line(report, planet, f"planet masses at M_D = {disk:g}"):
             continue
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -636,12 +649,29 @@ def study_planet_mass(report: Report, runs: list[RunData]) -> None:
             f"± {migration.slope_error:.2g} (bootstrap), intercept {migration.intercept:.3g} ± "
             f"{migration.intercept_error:.2g} AU/yr: type I gives da/dt ∝ M_p, a gap slows it",
         )
-    for axis, label in ((left, "da/dt [AU/yr]"), (right, "dM_p/dt [Msun/yr]")):
+    labels = ("da/dt [AU/yr]", "da/dt / linear theory", "dM_p/dt [Msun/yr]")
+    for axis, label in zip((left, middle, right), labels, strict=True):
         axis.set_xscale("log")
         axis.set_xlabel("M_p [M_Jup]")
         axis.set_ylabel(label)
         axis.legend()
     report.figure(figure, "planet_mass", "Rates against planet mass, mean over seeds")
+
+
+def linear_theory(data: RunData) -> float:
+    """The run's linear-theory migration rate (AU/yr, SPEC §8.9), NaN without one."""
+    theory = data.summary.get("linear_theory_migration_rate_au_per_yr")
+    return math.nan if theory is None else float(theory)
+
+
+def thermal_masses(data: RunData) -> float:
+    """The planet's mass in thermal masses, q/h³ (h = H/R at the planet, from the
+    summary's linear theory): ≪ 1 is linear, ≳ 1 opens a gap (Lin & Papaloizou 1993)."""
+    h = data.summary.get("linear_theory_aspect_ratio")
+    if h is None:
+        return math.nan
+    q = units.mjup_to_msun(data.run.planets[0].mass_mjup) / data.run.star.mass_msun
+    return q / float(h) ** 3
 
 
 def study_seeds(report: Report, runs: list[RunData]) -> None:
