@@ -84,6 +84,32 @@ def test_hill_iteration_captures_exactly_the_envelope():
     assert np.array_equal(shuffled.centre_au, result.centre_au)
 
 
+def test_a_hill_iteration_that_cycles_keeps_the_gas_bound_from_every_centre_of_the_cycle():
+    # A seed of 3e-3 Msun 10 AU from a 1 Msun star: r_H = 1 AU. Gas C (as heavy
+    # as the seed, 0.5 AU starward) is denser than the Hill density at 10 AU but
+    # not at the centre it pulls the seed to (9.76 AU: ρ_H grows as r⁻³), so the
+    # members swing between {C, D} and {D}; D (light, dense) is in both.
+    from protodisk.analysis.planet import GasById, hill_iteration
+
+    def hill_density_at(r):
+        return 9.0 / (4.0 * math.pi * r**3)
+
+    pos = np.array([[9.5, 0.0, 0.0], [10.3, 0.0, 0.0]])
+    rho = np.array([1.03 * hill_density_at(10.0), 100.0 * hill_density_at(10.0)])
+    mass = np.array([3e-3, 1e-4])
+    assert rho[0] < hill_density_at((3e-3 * 10.0 + mass @ pos[:, 0]) / (3e-3 + mass.sum()))
+    gas = GasById(
+        np.arange(2), pos, np.zeros((2, 3)), mass, np.array([7, 8]), rho, np.zeros(3), 1.0, None
+    )
+    seed_pos, seed_vel = np.array([10.0, 0.0, 0.0]), np.zeros(3)
+    envelope, members = hill_iteration(gas, 3e-3, seed_pos, seed_vel)
+    assert members.tolist() == [1] and envelope.member_ids.tolist() == [8]
+    assert envelope.mass_msun == 3e-3 + 1e-4
+    centre = (3e-3 * 10.0 + 1e-4 * 10.3) / (3e-3 + 1e-4)
+    assert envelope.centre_au == pytest.approx([centre, 0.0, 0.0], rel=1e-15)
+    assert envelope.hill_radius_au == pytest.approx(centre * ((3e-3 + 1e-4) / 3.0) ** (1 / 3))
+
+
 def test_rates_recover_a_slope_and_its_error():
     rng = np.random.default_rng(7)
     t = np.linspace(0, 100, 200)

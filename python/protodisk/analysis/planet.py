@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -98,9 +99,18 @@ def hill_iteration(
 ) -> tuple[Envelope, np.ndarray]:
     """The Hill iteration of SPEC §8.2 around a seed (see ``hill_members``);
     ``exclude`` masks the sorted gas that may not join. Returns the envelope
-    and its members' indices into the sorted gas, ascending."""
-    centre, velocity = np.asarray(seed_pos, dtype=float), np.asarray(seed_vel, dtype=float)
+    and its members' indices into the sorted gas, ascending.
+
+    Where the member list does not settle but returns to one it had before
+    (a loose clump whose centre swings between two sets of gas), the members
+    are the gas in every list of that cycle: what is bound whichever of its
+    centres is taken (SPEC §8.2 says "stop when nothing changes", which a
+    cycle never does)."""
+    seed_pos, seed_vel = np.asarray(seed_pos, dtype=float), np.asarray(seed_vel, dtype=float)
     members = np.empty(0, dtype=np.intp)
+    centre, velocity = seed_pos, seed_vel
+    seen: dict[bytes, int] = {}  # member list -> its place in ``lists``
+    lists: list[np.ndarray] = []
     for iteration in range(1, MAX_ITERATIONS + 1):
         total = seed_mass + gas.mass[members].sum()
         distance = np.linalg.norm(centre - gas.star_pos)
@@ -117,16 +127,35 @@ def hill_iteration(
                 float(total), centre, velocity, float(hill), gas.ids[members], iteration
             )
             return envelope, members
+        if new_members.tobytes() in seen:
+            cycle = lists[seen[new_members.tobytes()] :]
+            members = functools.reduce(np.intersect1d, cycle)
+            total, centre, velocity = _centre_of_mass(gas, seed_mass, seed_pos, seed_vel, members)
+            hill = hill_radius(np.linalg.norm(centre - gas.star_pos), total, gas.star_mass)
+            envelope = Envelope(
+                float(total), centre, velocity, float(hill), gas.ids[members], iteration
+            )
+            return envelope, members
+        seen[new_members.tobytes()] = len(lists)
+        lists.append(new_members)
         members = new_members
-        m = gas.mass[members]
-        total = seed_mass + m.sum()
-        centre = (
-            seed_mass * np.asarray(seed_pos) + (m[:, None] * gas.pos[members]).sum(axis=0)
-        ) / total
-        velocity = (
-            seed_mass * np.asarray(seed_vel) + (m[:, None] * gas.vel[members]).sum(axis=0)
-        ) / total
+        total, centre, velocity = _centre_of_mass(gas, seed_mass, seed_pos, seed_vel, members)
     raise RuntimeError(f"Hill iteration did not converge in {MAX_ITERATIONS} iterations")
+
+
+def _centre_of_mass(
+    gas: GasById,
+    seed_mass: float,
+    seed_pos: np.ndarray,
+    seed_vel: np.ndarray,
+    members: np.ndarray,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass (Msun), centre of mass (AU) and its velocity of the seed and ``members``."""
+    m = gas.mass[members]
+    total = seed_mass + m.sum()
+    centre = (seed_mass * seed_pos + (m[:, None] * gas.pos[members]).sum(axis=0)) / total
+    velocity = (seed_mass * seed_vel + (m[:, None] * gas.vel[members]).sum(axis=0)) / total
+    return total, centre, velocity
 
 
 def hill_members(
